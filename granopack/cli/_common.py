@@ -1,0 +1,57 @@
+"""Small helpers shared by the subcommands: JSON output, tables, typed argument parsers."""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from typing import Any, Callable
+
+
+def add_json_flag(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--json", action="store_true", help="print one JSON object on stdout instead of a table")
+
+
+def print_json(obj: Any) -> None:
+    """One JSON object on one line of stdout (NaN/inf become null)."""
+    print(json.dumps(_finite(obj), sort_keys=True))
+
+
+def print_table(rows: list[tuple[str, Any]], file=sys.stdout) -> None:
+    """A two-column table: label, value (floats with 6 significant digits)."""
+    width = max(len(label) for label, _ in rows)
+    for label, value in rows:
+        text = f"{value:.6g}" if isinstance(value, float) else str(value)
+        print(f"{label:<{width}}  {text}", file=file)
+
+
+def number(kind: Callable[[str], Any], lo: float | None = None, hi: float | None = None,
+           lo_open: bool = False) -> Callable[[str], Any]:
+    """An argparse `type=` for an int or float in a range, with a message naming the range."""
+
+    def parse(text: str):
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected {'an integer' if kind is int else 'a number'}, got {text!r}") from None
+        if isinstance(value, float) and not math.isfinite(value):
+            raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
+        if lo is not None and (value < lo or (lo_open and value == lo)):
+            raise argparse.ArgumentTypeError(f"expected {'>' if lo_open else '>='} {lo}, got {text}")
+        if hi is not None and value > hi:
+            raise argparse.ArgumentTypeError(f"expected <= {hi}, got {text}")
+        return value
+
+    return parse
+
+
+def _finite(obj: Any) -> Any:
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_finite(v) for v in obj]
+    if hasattr(obj, "item"):  # numpy scalar
+        return _finite(obj.item())
+    return obj

@@ -1,0 +1,331 @@
+"""2D Laguerre (radical Voronoi, power) tessellation of disks.
+
+The power distance of a point x to disk i is ``|x - p_i|² - r_i²``; cell i is the set of points
+closer to disk i than to any other in that distance. Its dual is the regular (weighted
+Delaunay) triangulation with weights ``r_i²``, computed exactly by CGAL (`granopack._regular`).
+
+Periodic axes are handled with periodic images, bounded axes with mirror images (the mirror of
+a disk across a wall makes the wall the bisector, so the walls clip the cells). The image
+margin is not guessed: after triangulating, every triangle around an original disk is checked
+against the points that were left out (its power circle must not reach beyond the imaged
+region), and the margin is doubled until the check passes. The result is therefore the exact
+power diagram of the infinite periodic/mirrored system, up to float64 rounding of the vertex
+coordinates.
+
+Cell areas come from the edges alone, ``A_i = ½ Σ_j ℓ_ij h_ij`` with ``h_ij`` the signed
+distance from centre i to the power line of i and j, which holds whether or not the centre
+lies inside its own cell.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ._regular import regular_triangulation
+from .box import Box
+from .errors import InputError
+
+__all__ = ["Tessellation", "laguerre"]
+
+#: Default minimum edge length, relative to the mean particle spacing sqrt(box area / N), for
+#: two cells to count as neighbours. Cocircular centres (a square lattice) give edges of
+#: length ~1e-16 × the box size that are artefacts, not contacts between cells.
+EDGE_TOL = 1e-9
+
+
+@dataclass(frozen=True, eq=False)
+class Tessellation:
+    """The Laguerre cells of N disks: read-only results of :func:`laguerre`.
+
+    Attributes
+    ----------
+    areas : (N,) float64
+        Cell areas, in length unit squared; 0 for empty cells. They sum to the box area.
+    pairs : (M, 2) int64
+        Every two cells sharing an edge longer than the edge tolerance, ``i < j``, sorted.
+    edge_lengths : (M,) float64
+        Length of the shared edge of each pair (summed if two cells share several edges
+        through different periodic images, which happens only in very small boxes).
+    gaps : (M,) float64
+        Edge-to-edge distance of each pair: minimum-image centre distance − r_i − r_j
+        (negative for overlapping disks).
+    empty : (N,) bool
+        Disks whose power cell is empty (hidden by overlapping larger neighbours).
+    box : Box
+        The box the cells tile.
+    """
+
+    areas: np.ndarray
+    pairs: np.ndarray
+    edge_lengths: np.ndarray
+    gaps: np.ndarray
+    empty: np.ndarray
+    box: Box
+    _vertices: np.ndarray = field(repr=False)  # (T, 2) power centres of the relevant faces
+    _corners: np.ndarray = field(repr=False)  # (K, 2) (face, original index) for cell corners
+
+    @property
+    def n_cells(self) -> int:
+        """Number of disks N."""
+        return int(self.areas.shape[0])
+
+    @property
+    def neighbour_counts(self) -> np.ndarray:
+        """(N,) int64 number of neighbours of each cell."""
+        return np.bincount(self.pairs.ravel(), minlength=self.n_cells)
+
+    def polygons(self) -> list[np.ndarray]:
+        """The cell polygons, for plotting.
+
+        Returns
+        -------
+        list of N arrays of shape (k_i, 2)
+            Counter-clockwise vertices of each cell, in the same unwrapped frame as the
+            wrapped centre (so a cell may extend past a periodic boundary); empty cells
+            give a (0, 2) array.
+        """
+        faces, owners = self._corners[:, 0], self._corners[:, 1]
+        points = self._vertices[faces]
+        counts = np.bincount(owners, minlength=self.n_cells)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            mean = np.column_stack(
+                [np.bincount(owners, points[:, a], minlength=self.n_cells) / counts for a in range(2)]
+            )
+        rel = points - mean[owners]
+        order = np.lexsort((np.arctan2(rel[:, 1], rel[:, 0]), owners))
+        return np.split(points[order], np.cumsum(counts)[:-1])
+
+
+def laguerre(positions, radii, box: Box, *, edge_tol: float = EDGE_TOL) -> Tessellation:
+    """The Laguerre (radical Voronoi) tessellation of disks in a box.
+
+    Parameters
+    ----------
+    positions : (N, 2) array_like of float
+        Disk centres. On periodic axes any value is wrapped into the box; on bounded axes
+        every centre must lie strictly inside ``(lo, hi)``.
+    radii : (N,) array_like of float
+        Disk radii, > 0, same length unit as the positions.
+    box : Box
+        Periodic or bounded on each axis.
+    edge_tol : float, optional
+        Minimum edge length for two cells to be neighbours, relative to the mean spacing
+        ``sqrt(box.area / N)``.
+
+    Returns
+    -------
+    Tessellation
+
+    Raises
+    ------
+    InputError
+        (a ValueError) for wrong shapes, non-finite values, non-positive radii, centres on or
+        outside a wall, or two disks with the same centre and radius.
+    """
+    pos, rad = _validated(positions, radii, box)
+    if not (isinstance(edge_tol, (int, float)) and math.isfinite(edge_tol) and edge_tol >= 0):
+        raise InputError(f"edge_tol must be a finite number >= 0, got {edge_tol!r}")
+    n = pos.shape[0]
+    weights = rad * rad
+    spacing = math.sqrt(box.area / n)
+    margin = 4.0 * spacing + 2.0 * float(rad.max())
+    limit = 4.0 * float(box.lengths.max()) + 8.0 * float(rad.max()) + 4.0 * spacing
+    while True:
+        img_pos, img_src, mirrored = _images(pos, box, margin)
+        xy = np.concatenate((pos, img_pos))
+        w = np.concatenate((weights, weights[img_src]))
+        faces, neighbours = regular_triangulation(xy, w)
+        result = _cells(xy, w, faces, neighbours, n, box, margin, float(rad.max()))
+        if result is not None:
+            break
+        if margin > limit:  # pragma: no cover - the margin always suffices well before this
+            raise RuntimeError(f"Laguerre tessellation did not close with an image margin of {margin}")
+        margin *= 2.0
+    areas, edges, centres, corners = result
+    u, v, length = edges
+    src = np.concatenate((np.arange(n), img_src))
+    is_mirror = np.concatenate((np.zeros(n, bool), mirrored))
+    pairs, edge_lengths = _neighbour_pairs(u, v, length, src, is_mirror, n, edge_tol * spacing)
+    delta = box.minimum_image(pos[pairs[:, 1]] - pos[pairs[:, 0]])
+    gaps = np.hypot(delta[:, 0], delta[:, 1]) - rad[pairs[:, 0]] - rad[pairs[:, 1]]
+    empty = np.ones(n, bool)
+    empty[corners[:, 1]] = False
+    return Tessellation(
+        areas=_readonly(areas),
+        pairs=_readonly(pairs),
+        edge_lengths=_readonly(edge_lengths),
+        gaps=_readonly(gaps),
+        empty=_readonly(empty),
+        box=box,
+        _vertices=_readonly(centres),
+        _corners=_readonly(corners),
+    )
+
+
+def _validated(positions, radii, box: Box) -> tuple[np.ndarray, np.ndarray]:
+    if not isinstance(box, Box):
+        raise InputError(f"box must be a granopack.Box, got {type(box).__name__}")
+    try:
+        pos = np.array(positions, dtype=np.float64)
+        rad = np.array(radii, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"positions and radii must be numeric arrays: {exc}") from None
+    if pos.ndim != 2 or pos.shape[1] != 2:
+        raise InputError(f"positions must have shape (N, 2), got {pos.shape}")
+    if rad.shape != (pos.shape[0],):
+        raise InputError(
+            f"radii must have shape (N,) = ({pos.shape[0]},) to match positions, got {rad.shape}"
+        )
+    if pos.shape[0] == 0:
+        raise InputError("positions is empty; expected at least one disk")
+    bad = np.flatnonzero(~np.isfinite(pos).all(axis=1))
+    if bad.size:
+        raise InputError(f"particle {bad[0]} has a non-finite position {tuple(pos[bad[0]])}; expected finite numbers")
+    bad = np.flatnonzero(~(np.isfinite(rad) & (rad > 0)))
+    if bad.size:
+        raise InputError(f"particle {bad[0]} has radius {rad[bad[0]]}; expected a finite radius > 0")
+    for axis in range(2):
+        if box.periodic[axis]:
+            continue
+        x = pos[:, axis]
+        bad = np.flatnonzero(~((x > box.lo[axis]) & (x < box.hi[axis])))
+        if bad.size:
+            i = bad[0]
+            raise InputError(
+                f"particle {i} at {'xy'[axis]} = {x[i]} is on or outside the bounded box "
+                f"({box.lo[axis]}, {box.hi[axis]}); expected a centre strictly inside the walls"
+            )
+    pos = box.wrap(pos)
+    order = np.lexsort((rad, pos[:, 1], pos[:, 0]))
+    same = np.flatnonzero(np.all(np.diff(np.column_stack((pos, rad))[order], axis=0) == 0, axis=1))
+    if same.size:
+        i, j = sorted((int(order[same[0]]), int(order[same[0] + 1])))
+        raise InputError(
+            f"particles {i} and {j} are the same disk (centre {tuple(pos[i])}, radius {rad[i]}); "
+            "expected distinct disks"
+        )
+    return pos, rad
+
+
+def _axis_images(x: np.ndarray, lo: float, hi: float, periodic: bool, margin: float):
+    """Per-axis image maps ``x -> sign * x + offset`` and which points land in the margin.
+
+    Periodic axes translate by k·L; bounded axes use the reflection group of the two walls
+    (x + 2kL and 2·lo − x + 2kL). Yields (sign, offset, mask), identity first.
+    """
+    length = hi - lo
+    period = length if periodic else 2.0 * length
+    k_max = int(math.ceil(margin / period)) + 1
+    maps = [(1.0, k * period) for k in range(-k_max, k_max + 1)]
+    if not periodic:
+        maps += [(-1.0, 2.0 * lo + k * period) for k in range(-k_max, k_max + 1)]
+    maps.sort(key=lambda m: (m != (1.0, 0.0)))
+    for sign, offset in maps:
+        y = sign * x + offset
+        mask = (y >= lo - margin) & (y <= hi + margin)
+        if mask.any():
+            yield sign, offset, mask
+
+
+def _images(pos: np.ndarray, box: Box, margin: float):
+    """Images of the disks within `margin` outside the box: positions, source index, mirrored."""
+    per_axis = [
+        list(_axis_images(pos[:, a], box.lo[a], box.hi[a], box.periodic[a], margin)) for a in range(2)
+    ]
+    chunks, sources, mirrored = [], [], []
+    for ix, (sx, ox, mx) in enumerate(per_axis[0]):
+        for iy, (sy, oy, my) in enumerate(per_axis[1]):
+            if ix == 0 and iy == 0:
+                continue  # the identity: the originals themselves
+            idx = np.flatnonzero(mx & my)
+            if idx.size == 0:
+                continue
+            chunks.append(np.column_stack((sx * pos[idx, 0] + ox, sy * pos[idx, 1] + oy)))
+            sources.append(idx)
+            mirrored.append(np.full(idx.size, sx < 0 or sy < 0))
+    if not chunks:
+        return np.empty((0, 2)), np.empty(0, np.int64), np.empty(0, bool)
+    return np.concatenate(chunks), np.concatenate(sources), np.concatenate(mirrored)
+
+
+def _cells(xy, w, faces, neighbours, n, box: Box, margin: float, r_max: float):
+    """Areas, edges and cell corners of the n originals, or None if the margin was too small."""
+    if faces.shape[0] == 0:
+        return None
+    relevant = np.flatnonzero((faces < n).any(axis=1))
+    f = faces[relevant]
+    a = xy[f[:, 0]]
+    b = xy[f[:, 1]] - a
+    c = xy[f[:, 2]] - a
+    wa = w[f[:, 0]]
+    rb = 0.5 * ((b * b).sum(1) - w[f[:, 1]] + wa)
+    rc = 0.5 * ((c * c).sum(1) - w[f[:, 2]] + wa)
+    det = b[:, 0] * c[:, 1] - b[:, 1] * c[:, 0]
+    local = np.column_stack((rb * c[:, 1] - rc * b[:, 1], b[:, 0] * rc - c[:, 0] * rb)) / det[:, None]
+    centres = a + local
+    rho2 = (local * local).sum(1) - wa  # squared radius of the orthogonal (power) circle
+    lo = np.asarray(box.lo) - margin
+    hi = np.asarray(box.hi) + margin
+    depth = np.minimum(centres - lo, hi - centres).min(axis=1)
+    # Every left-out point lies outside [lo, hi]: its power distance from the centre is at
+    # least depth² − r_max², which must not undercut rho² (else that face may be wrong).
+    safe = (depth > 0) & (depth * depth - r_max * r_max >= np.maximum(rho2, 0.0) * (1 + 1e-9) + 1e-12 * margin**2)
+    if not safe.all():
+        return None
+    # Edges: the edge opposite corner k of face t joins its other two corners.
+    slot = np.empty(faces.shape[0], np.int64)
+    slot.fill(-1)
+    slot[relevant] = np.arange(relevant.size)
+    t = np.repeat(np.arange(relevant.size), 3)
+    u = f[:, (1, 2, 0)].ravel()
+    v = f[:, (2, 0, 1)].ravel()
+    other = neighbours[relevant].ravel()
+    touches = (u < n) | (v < n)
+    if np.any(touches & (other < 0)):
+        return None  # an original disk on the hull of the imaged set: its cell is unbounded
+    other_slot = np.where(other >= 0, slot[np.maximum(other, 0)], -1)
+    once = touches & (other_slot > t)  # each edge once, from the face with the lower slot
+    u, v, t1, t2 = u[once], v[once], t[once], other_slot[once]
+    seg = centres[t1] - centres[t2]
+    length = np.hypot(seg[:, 0], seg[:, 1])
+    d = xy[v] - xy[u]
+    dist = np.hypot(d[:, 0], d[:, 1])
+    h_u = (dist * dist + w[u] - w[v]) / (2.0 * dist)  # signed distance u -> power line
+    contrib_u = 0.5 * length * h_u
+    contrib_v = 0.5 * length * (dist - h_u)
+    areas = np.bincount(u[u < n], contrib_u[u < n], minlength=n)[:n]
+    areas += np.bincount(v[v < n], contrib_v[v < n], minlength=n)[:n]
+    corner_face, corner_k = np.nonzero(f < n)
+    corners = np.column_stack((corner_face, f[corner_face, corner_k]))
+    return areas, (u, v, length), centres, corners
+
+
+def _neighbour_pairs(u, v, length, src, is_mirror, n, min_length):
+    """Unique (i < j) pairs of original disks whose cells share edges longer than min_length.
+
+    An edge across a periodic boundary appears twice (original i with an image of j, and an
+    image of i with original j); only the copy whose original endpoint has the smaller index
+    is kept. Edges to mirror images are walls, not neighbours.
+    """
+    keep = (length > min_length) & ~is_mirror[u] & ~is_mirror[v]
+    u, v, length = u[keep], v[keep], length[keep]
+    i, j = src[u], src[v]
+    both = (u < n) & (v < n)
+    orig_end = np.where(u < n, i, j)
+    image_end = np.where(u < n, j, i)
+    keep = (i != j) & (both | (orig_end < image_end))
+    i, j, length = i[keep], j[keep], length[keep]
+    lo, hi = np.minimum(i, j), np.maximum(i, j)
+    key = lo * n + hi
+    uniq, inverse = np.unique(key, return_inverse=True)
+    total = np.bincount(inverse, length, minlength=uniq.size)
+    pairs = np.column_stack((uniq // n, uniq % n)).astype(np.int64)
+    return pairs, total
+
+
+def _readonly(a: np.ndarray) -> np.ndarray:
+    a = np.ascontiguousarray(a)
+    a.flags.writeable = False
+    return a

@@ -1,0 +1,1 @@
+"""Engine runners: launch `lmp` and `yade` in a run folder (`granopack.runners` once installed)."""

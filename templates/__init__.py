@@ -1,0 +1,1 @@
+"""Package data: the Jinja templates (found as `granopack.templates` once installed)."""
