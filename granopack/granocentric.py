@@ -1,0 +1,781 @@
+"""The granocentric model in 2D: Monte Carlo with any discrete P(r) and any gap law P(s).
+
+Puckett, Lechenault & Daniels, PRE 83, 041301 (2011), section "Model", after Clusel et al.
+(2009) and Corwin et al. (2010). A central disk of radius r_c is drawn from P(r); neighbours
+(r_j from P(r), edge-to-edge gap s_j from P(s)) are added one at a time, each occupying the angle
+
+    Θ_j = 2 arcsin(r_j / (r_j + r_c + s_j))                                  (Eq. 1)
+
+until the next one would make ΣΘ exceed Θ_c = 2π; that one is rejected and the n accepted ones
+are kept. The leftover Θ_ex = 2π − Σ_1^n Θ_j is redistributed (``redistribute``):
+
+- ``"paper"`` (default): Θ̃_j = Θ_j (1 + Θ_ex / Θ_c), Eq. 3 exactly as printed. Its angles sum
+  to 2π − Θ_ex² / 2π, not to 2π (see ``docs/model.md``);
+- ``"exact"``: Θ̃_j = Θ_j · 2π / ΣΘ, which does sum to 2π;
+- ``"none"``: Θ̃_j = Θ_j.
+
+Each neighbour contributes ``a_j² tan(Θ̃_j / 2)`` to the cell area (Eq. 4) with ``a_j`` the
+distance from the centre to the cell boundary (``construction``): ``"half"`` (default) the
+half-gap distance r_c + s_j/2, or ``"radical"`` the Voronoi-like distance
+((r_c+r_j+s_j)² + r_c² − r_j²) / (2 (r_c+r_j+s_j)). Then φ = π r_c² / Σ_j a_j² tan(Θ̃_j/2).
+
+Floating point: neighbours are accepted while ΣΘ ≤ Θ_c + `ANGLE_TOL`. Six touching equal disks
+occupy exactly 2π in exact arithmetic, but 6 × fl(2 arcsin(1/2)) summed in float64 can exceed
+fl(2π) by an ulp (~1e-15); the tolerance of 1e-9 rad is far above that round-off and far below
+any angle that matters (a neighbour of radius r at gap s subtends ~2r/s rad, so 1e-9 rad is a
+neighbour ~1e9 radii away).
+
+The sampler is vectorised: every sample still in progress draws a block of B neighbours at once,
+the running sum decides how many of them fit, and a sample that accepts its whole block is
+*extended* with a further block (never redrawn: redrawing would bias P(n) against long rows).
+Neighbours drawn after the rejected one are discarded, which leaves the accepted sequence an
+i.i.d. sequence stopped at the first overflow, exactly as in the one-at-a-time process.
+
+This module needs nothing but NumPy.
+"""
+from __future__ import annotations
+
+import math
+import numbers
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
+from typing import Callable, Sequence
+
+import numpy as np
+
+from .errors import InputError
+
+__all__ = [
+    "ANGLE_TOL",
+    "CONSTRUCTIONS",
+    "Contact",
+    "Delta",
+    "Empirical",
+    "Exponential",
+    "ModelResult",
+    "PAPER_RADII",
+    "PAPER_WEIGHTS",
+    "REDISTRIBUTIONS",
+    "Sweep",
+    "THETA_C",
+    "gaps_from_spec",
+    "simulate",
+    "sweep",
+]
+
+#: Angular space around a disk in 2D, radians.
+THETA_C = 2.0 * math.pi
+#: Absolute tolerance (radians) on ΣΘ ≤ Θ_c: a neighbour is accepted while the running sum is at
+#: most Θ_c + ANGLE_TOL. See the module docstring.
+ANGLE_TOL = 1e-9
+#: The paper's bidispersity (same values as `granopack.synthetic`): r_L = 43, r_S = 29 (mm),
+#: one large for two small.
+PAPER_RADII = (43.0, 29.0)
+PAPER_WEIGHTS = (1.0, 2.0)
+
+REDISTRIBUTIONS = ("paper", "exact", "none")
+CONSTRUCTIONS = ("half", "radical")
+
+#: Samples per independent random stream; the output for a seed does not depend on `jobs`.
+_CHUNK = 16384
+
+
+# --------------------------------------------------------------------------------------------
+# gap distributions P(s)
+# --------------------------------------------------------------------------------------------
+
+def _nonneg(name: str, value, *, allow_zero: bool = True) -> float:
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise InputError(f"{name} must be a number, got {value!r}")
+    v = float(value)
+    if not math.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
+        raise InputError(f"{name} must be a finite number {'>= 0' if allow_zero else '> 0'}, got {value!r}")
+    return v
+
+
+class _Gaps:
+    """Base of the gap distributions: ``sample(rng, size)`` gives s >= 0 in the radii's unit."""
+
+    __slots__ = ()
+    #: Short name for tables and plot legends.
+    label = "P(s)"
+
+    def sample(self, rng: np.random.Generator, size) -> np.ndarray:  # pragma: no cover - abstract
+        """Draw gaps.
+
+        Parameters
+        ----------
+        rng : numpy.random.Generator
+        size : int or tuple of int
+            Output shape.
+
+        Returns
+        -------
+        ndarray of float64, shape `size`
+            Gaps s >= 0, in the length unit of the radii.
+        """
+        raise NotImplementedError
+
+    @property
+    def mean(self) -> float:  # pragma: no cover - abstract
+        """Mean gap s̄ (length unit of the radii)."""
+        raise NotImplementedError
+
+    @property
+    def upper(self) -> float:
+        """Largest possible gap (``inf`` if unbounded)."""
+        return math.inf
+
+    def _pilot(self) -> np.ndarray:
+        """A few thousand gaps from a private stream, to choose the block size (not the result)."""
+        return self.sample(np.random.default_rng(0), 4096)
+
+
+class Delta(_Gaps):
+    """P^δ(s) = δ(s − value): every neighbour at the same gap.
+
+    Parameters
+    ----------
+    value : float
+        The gap, >= 0, in the length unit of the radii.
+    """
+
+    __slots__ = ("value",)
+    label = "P^δ"
+
+    def __init__(self, value: float):
+        self.value = _nonneg("Delta gap value", value)
+
+    def sample(self, rng, size):  # noqa: D102 - documented on the base
+        return np.full(size, self.value)
+
+    @property
+    def mean(self) -> float:  # noqa: D102
+        return self.value
+
+    @property
+    def upper(self) -> float:  # noqa: D102
+        return self.value
+
+    def _pilot(self):
+        return np.array([self.value])
+
+    def __repr__(self) -> str:
+        return f"Delta({self.value!r})"
+
+
+class Exponential(_Gaps):
+    """P^λ(s) = exp(−s/λ) / λ with λ = s̄ (mean and standard deviation both λ).
+
+    Parameters
+    ----------
+    mean : float
+        λ >= 0 in the length unit of the radii (0 is the δ(s) limit).
+    """
+
+    __slots__ = ("_mean",)
+    label = "P^λ"
+
+    def __init__(self, mean: float):
+        self._mean = _nonneg("Exponential mean", mean)
+
+    def sample(self, rng, size):  # noqa: D102
+        out = rng.standard_exponential(size)
+        out *= self._mean
+        return out
+
+    @property
+    def mean(self) -> float:  # noqa: D102
+        return self._mean
+
+    def __repr__(self) -> str:
+        return f"Exponential({self._mean!r})"
+
+
+class Contact(_Gaps):
+    """The original model's two-valued law: s = 0 (contact) with probability p_z, else s.
+
+    Parameters
+    ----------
+    p_z : float
+        Fraction of neighbours in contact, in [0, 1].
+    s : float
+        Gap of the non-contact neighbours, >= 0, in the length unit of the radii.
+    """
+
+    __slots__ = ("p_z", "s")
+    label = "contact"
+
+    def __init__(self, p_z: float, s: float):
+        p = _nonneg("Contact p_z", p_z)
+        if p > 1:
+            raise InputError(f"Contact p_z must be in [0, 1], got {p_z!r}")
+        self.p_z = p
+        self.s = _nonneg("Contact gap s", s)
+
+    def sample(self, rng, size):  # noqa: D102
+        return np.where(rng.random(size) < self.p_z, 0.0, self.s)
+
+    @property
+    def mean(self) -> float:  # noqa: D102
+        return (1.0 - self.p_z) * self.s
+
+    @property
+    def upper(self) -> float:  # noqa: D102
+        return self.s
+
+    def __repr__(self) -> str:
+        return f"Contact({self.p_z!r}, {self.s!r})"
+
+
+class Empirical(_Gaps):
+    """P^exp(s): resampling (with replacement) of measured gaps, e.g. pooled over frames.
+
+    Parameters
+    ----------
+    samples : (K,) array_like of float
+        Measured edge-to-edge gaps, >= 0, finite, in the length unit of the radii.
+    cut : float, optional
+        Keep only gaps ``s < cut`` (the paper's P^exp,cut with ``cut = r_S``).
+
+    Raises
+    ------
+    InputError
+        Empty samples (before or after the cut), non-finite or negative gaps (overlapping disks
+        have negative gaps: drop or clip them first, deliberately), a bad cut.
+    """
+
+    __slots__ = ("samples", "cut")
+
+    def __init__(self, samples, cut: float | None = None):
+        try:
+            s = np.asarray(samples, dtype=float)
+        except (TypeError, ValueError):
+            raise InputError(f"Empirical gaps must be an array of numbers, got {type(samples).__name__}") from None
+        s = s.ravel()
+        if s.size == 0:
+            raise InputError("Empirical gaps: got an empty array, expected at least one gap")
+        bad = ~np.isfinite(s)
+        if bad.any():
+            raise InputError(f"Empirical gaps must be finite: {int(bad.sum())} of {s.size} are NaN or infinite")
+        neg = s < 0
+        if neg.any():
+            raise InputError(
+                f"Empirical gaps must be >= 0: {int(neg.sum())} of {s.size} are negative "
+                f"(min {s.min():.6g}; overlapping disks?)")
+        if cut is not None:
+            cut = _nonneg("Empirical cut", cut, allow_zero=False)
+            kept = s[s < cut]
+            if kept.size == 0:
+                raise InputError(f"Empirical gaps: none of the {s.size} gaps is below the cut {cut:.6g}")
+            s = kept
+        s = np.array(s)  # own copy
+        s.setflags(write=False)
+        self.samples = s
+        self.cut = cut
+
+    @property
+    def label(self) -> str:  # noqa: D102
+        return "P^exp" if self.cut is None else "P^exp,cut"
+
+    def sample(self, rng, size):  # noqa: D102
+        return self.samples[rng.integers(0, self.samples.size, size)]
+
+    @property
+    def mean(self) -> float:  # noqa: D102
+        return float(self.samples.mean())
+
+    @property
+    def upper(self) -> float:  # noqa: D102
+        return float(self.samples.max())
+
+    def _pilot(self):
+        return self.samples if self.samples.size <= 65536 else self.samples[:: self.samples.size // 65536]
+
+    def __repr__(self) -> str:
+        cut = "" if self.cut is None else f", cut={self.cut!r}"
+        return f"Empirical(<{self.samples.size} gaps, mean {self.mean:.6g}>{cut})"
+
+
+GAP_FAMILIES = ("delta", "exponential", "contact", "empirical")
+
+
+def gaps_from_spec(family: str, *params: float) -> _Gaps:
+    """A gap distribution from a family name and its parameters.
+
+    Parameters
+    ----------
+    family : {"delta", "exponential", "contact"}
+        ``delta`` (s), ``exponential`` (mean), ``contact`` (p_z, s). Empirical gaps need data:
+        build `Empirical` directly.
+    *params : float
+
+    Returns
+    -------
+    Delta, Exponential or Contact
+    """
+    makers = {"delta": (Delta, 1), "exponential": (Exponential, 1), "contact": (Contact, 2)}
+    if family not in makers:
+        raise InputError(f"{family!r} is not a valid gap family. Please choose one of "
+                         + ", ".join(repr(k) for k in makers))
+    cls, k = makers[family]
+    if len(params) != k:
+        raise InputError(f"gap family {family!r} takes {k} parameter(s), got {len(params)}")
+    return cls(*params)
+
+
+# --------------------------------------------------------------------------------------------
+# results
+# --------------------------------------------------------------------------------------------
+
+def _moments(phi: np.ndarray, n: np.ndarray) -> dict[str, float]:
+    m = phi.size
+    mean = float(phi.mean())
+    dev = phi - mean
+    var = float(np.mean(dev * dev))
+    n_mean = float(n.mean())
+    if m >= 2:
+        m4 = float(np.mean(dev**4))
+        se = {
+            "phi_mean_se": math.sqrt(var / m),
+            "phi_var_se": math.sqrt(max(m4 - var * var, 0.0) / m),
+            "n_mean_se": float(n.std()) / math.sqrt(m),
+        }
+    else:
+        se = {"phi_mean_se": math.nan, "phi_var_se": math.nan, "n_mean_se": math.nan}
+    return {"phi_mean": mean, "phi_var": var, "n_mean": n_mean, **se}
+
+
+@dataclass(frozen=True, eq=False)
+class ModelResult:
+    """Samples of the granocentric model: read-only results of :func:`simulate`.
+
+    Attributes
+    ----------
+    phi : (M,) float64
+        Local area fraction π r_c² / V of each sample cell.
+    n : (M,) int64
+        Number of accepted neighbours of each sample.
+    r_c : (M,) float64
+        Radius of each central disk (length unit of the radii).
+    theta_ex : (M,) float64
+        Leftover angle Θ_ex = 2π − Σ_1^n Θ_j, radians (>= −ANGLE_TOL).
+    gaps : gap distribution
+        The P(s) used.
+    radii, weights : (K,) float64
+        The size distribution P(r) (weights normalised to sum to 1).
+    redistribute, construction : str
+    seed : int or None
+    """
+
+    phi: np.ndarray
+    n: np.ndarray
+    r_c: np.ndarray
+    theta_ex: np.ndarray
+    gaps: _Gaps
+    radii: np.ndarray
+    weights: np.ndarray
+    redistribute: str
+    construction: str
+    seed: int | None
+    _stats: dict = field(default=None, repr=False)
+
+    def __post_init__(self):
+        object.__setattr__(self, "_stats", _moments(self.phi, self.n))
+
+    @property
+    def samples(self) -> int:
+        """Number of samples M."""
+        return int(self.phi.size)
+
+    @property
+    def phi_mean(self) -> float:
+        """φ̄, the mean of the φ samples."""
+        return self._stats["phi_mean"]
+
+    @property
+    def phi_var(self) -> float:
+        """σ² = ⟨(φ − φ̄)²⟩, population variance as in the paper."""
+        return self._stats["phi_var"]
+
+    @property
+    def n_mean(self) -> float:
+        """n̄, the mean number of neighbours."""
+        return self._stats["n_mean"]
+
+    @property
+    def phi_mean_se(self) -> float:
+        """Standard error of φ̄: σ / √M (NaN for M < 2)."""
+        return self._stats["phi_mean_se"]
+
+    @property
+    def phi_var_se(self) -> float:
+        """Standard error of σ²: √((m₄ − σ⁴) / M), m₄ the fourth central moment."""
+        return self._stats["phi_var_se"]
+
+    @property
+    def n_mean_se(self) -> float:
+        """Standard error of n̄: std(n) / √M."""
+        return self._stats["n_mean_se"]
+
+    def summary(self) -> dict[str, float]:
+        """The moments and their standard errors as a dict (the CLI's ``--json`` keys)."""
+        return {**self._stats, "samples": self.samples, "s_mean": self.gaps.mean}
+
+    def histogram(self, bins=50, range=None) -> tuple[np.ndarray, np.ndarray]:  # noqa: A002
+        """P(φ) as a probability density.
+
+        Parameters
+        ----------
+        bins : int or (B+1,) array_like
+        range : (float, float), optional
+
+        Returns
+        -------
+        density : (B,) float64
+            Integrates to 1 over the bins.
+        edges : (B+1,) float64
+        """
+        return np.histogram(self.phi, bins=bins, range=range, density=True)
+
+    def histogram_by_radius(self, bins=50, range=None) -> tuple[np.ndarray, np.ndarray]:  # noqa: A002
+        """P_k(φ) for each central radius, normalised by the total count (Σ_k P_k = P).
+
+        Returns
+        -------
+        density : (K, B) float64
+            Row k is for ``radii[k]``; the rows sum to `histogram`'s density.
+        edges : (B+1,) float64
+        """
+        edges = np.histogram_bin_edges(self.phi, bins=bins, range=range)
+        width = np.diff(edges)
+        out = np.empty((self.radii.size, width.size))
+        for k, r in enumerate(self.radii):
+            counts, _ = np.histogram(self.phi[self.r_c == r], bins=edges)
+            out[k] = counts / (self.phi.size * width)
+        return out, edges
+
+    def neighbour_distribution(self) -> tuple[np.ndarray, np.ndarray]:
+        """P(n): the values of n that occur and their frequencies.
+
+        Returns
+        -------
+        values : (L,) int64
+        frequency : (L,) float64
+            Sums to 1.
+        """
+        values, counts = np.unique(self.n, return_counts=True)
+        return values, counts / self.n.size
+
+
+@dataclass(frozen=True, eq=False)
+class Sweep:
+    """σ²(φ̄) and n̄(φ̄) as the mean gap s̄ varies within one P(s) family (the paper's Fig. 5).
+
+    Attributes
+    ----------
+    family : str
+        Name of the family (e.g. ``"delta"``), or the label of the gaps it made.
+    s_mean : (K,) float64
+        The mean gaps s̄ swept, in the length unit of the radii.
+    phi_mean, phi_var, n_mean, phi_mean_se, phi_var_se, n_mean_se : (K,) float64
+        The moments of each step and their standard errors.
+    """
+
+    family: str
+    s_mean: np.ndarray
+    phi_mean: np.ndarray
+    phi_var: np.ndarray
+    n_mean: np.ndarray
+    phi_mean_se: np.ndarray
+    phi_var_se: np.ndarray
+    n_mean_se: np.ndarray
+
+    def to_dict(self) -> dict:
+        """Lists for JSON."""
+        keys = ("s_mean", "phi_mean", "phi_var", "n_mean", "phi_mean_se", "phi_var_se", "n_mean_se")
+        return {"family": self.family, **{k: getattr(self, k).tolist() for k in keys}}
+
+
+# --------------------------------------------------------------------------------------------
+# input checks, in one place
+# --------------------------------------------------------------------------------------------
+
+def _size_distribution(radii, weights) -> tuple[np.ndarray, np.ndarray]:
+    try:
+        r = np.asarray(radii, dtype=float).ravel()
+    except (TypeError, ValueError):
+        raise InputError(f"radii must be numbers, got {radii!r}") from None
+    if r.size == 0:
+        raise InputError("radii: got an empty list, expected at least one radius")
+    if not (np.all(np.isfinite(r)) and np.all(r > 0)):
+        raise InputError(f"radii must be finite and > 0, got {r.tolist()}")
+    if weights is None:
+        w = np.ones_like(r)
+    else:
+        try:
+            w = np.asarray(weights, dtype=float).ravel()
+        except (TypeError, ValueError):
+            raise InputError(f"weights must be numbers, got {weights!r}") from None
+        if w.size != r.size:
+            raise InputError(f"got {r.size} radii but {w.size} weights; expected one weight per radius")
+        if not (np.all(np.isfinite(w)) and np.all(w > 0)):
+            raise InputError(f"weights must be finite and > 0, got {w.tolist()}")
+    return r, w / w.sum()
+
+
+def _choice(name: str, value, choices: Sequence[str]) -> str:
+    if value not in choices:
+        raise InputError(f"{name}={value!r} is not a valid option. Please choose one of "
+                         + ", ".join(repr(c) for c in choices))
+    return value
+
+
+def _check_gaps(gaps) -> _Gaps:
+    if not isinstance(gaps, _Gaps):
+        if callable(getattr(gaps, "sample", None)) and hasattr(gaps, "mean"):
+            return gaps  # duck-typed user distribution
+        raise InputError(f"gaps must be a gap distribution (Delta, Exponential, Empirical, Contact), "
+                         f"got {type(gaps).__name__}")
+    return gaps
+
+
+def _count(name: str, value, lo: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < lo:
+        raise InputError(f"{name} must be an integer >= {lo}, got {value!r}")
+    return int(value)
+
+
+def _check_seed(seed):
+    if seed is None or isinstance(seed, np.random.SeedSequence):
+        return seed
+    if isinstance(seed, bool) or not isinstance(seed, numbers.Integral) or seed < 0:
+        raise InputError(f"seed must be None or an integer >= 0, got {seed!r}")
+    return int(seed)
+
+
+# --------------------------------------------------------------------------------------------
+# the sampler
+# --------------------------------------------------------------------------------------------
+
+def _species(rng: np.random.Generator, cdf: np.ndarray, size) -> np.ndarray:
+    """Indices into the radii with probabilities given by the cumulative `cdf` (K−1 cut points)."""
+    if cdf.size == 0:
+        return np.zeros(size, np.intp)
+    u = rng.random(size)
+    if cdf.size == 1:
+        return (u >= cdf[0]).view(np.int8)
+    if cdf.size <= 8:
+        idx = (u >= cdf[0]).view(np.int8).astype(np.intp)
+        for c in cdf[1:]:
+            idx += u >= c
+        return idx
+    return np.searchsorted(cdf, u, side="right")
+
+
+def _block_size(radii, weights, gaps) -> int:
+    """B ≈ expected neighbours + 2: most samples finish in one block, few are extended."""
+    s = np.asarray(gaps._pilot() if hasattr(gaps, "_pilot") else gaps.sample(np.random.default_rng(0), 4096), float)
+    s = s.ravel()
+    rc = radii[:, None, None]
+    rj = radii[None, :, None]
+    theta = 2.0 * np.arcsin(rj / (rc + rj + s[None, None, :]))
+    mean_theta = float(np.einsum("i,j,ijk->", weights, weights, theta) / s.size)
+    expected = THETA_C / max(mean_theta, 1e-12)
+    return int(min(max(math.ceil(expected) + 2, 4), 256))
+
+
+def _chunk(seed_seq, m, radii, cdf, gaps, block, redistribute, construction):
+    """Simulate `m` samples with one random stream. Arrays are laid out (block, rows)."""
+    rng = np.random.default_rng(seed_seq)
+    rc = radii[_species(rng, cdf, m)]
+    total = np.zeros(m)
+    count = np.zeros(m, np.int64)
+    limit = THETA_C + ANGLE_TOL
+    rounds = []
+    rows = np.arange(m)
+    rc_act, tot_act = rc, total
+    while rows.size:
+        a_rows = rows.size
+        rj = radii[_species(rng, cdf, (block, a_rows))]
+        s = np.asarray(gaps.sample(rng, (block, a_rows)), dtype=float)
+        d = rc_act + rj
+        d += s
+        theta = np.divide(rj, d)
+        np.arcsin(theta, out=theta)
+        theta *= 2.0
+        cum = np.cumsum(theta, axis=0)
+        cum += tot_act
+        accepted = cum <= limit  # monotone along the block: a prefix of each column
+        theta *= accepted
+        if construction == "half":
+            a = 0.5 * s
+            a += rc_act
+        else:
+            a = d * d
+            a += rc_act * rc_act
+            a -= rj * rj
+            a /= 2.0 * d
+        a *= a
+        rounds.append((rows, theta, a))
+        k = np.count_nonzero(accepted, axis=0)
+        new_tot = tot_act + theta.sum(axis=0)
+        total[rows] = new_tot
+        count[rows] += k
+        more = k == block  # accepted the whole block: extend this row with another block
+        rows, rc_act, tot_act = rows[more], rc_act[more], new_tot[more]
+    if redistribute == "paper":
+        factor = 1.0 + (THETA_C - total) / THETA_C
+    elif redistribute == "exact":
+        factor = THETA_C / total
+    else:
+        factor = np.ones(m)
+    area = np.zeros(m)
+    widest = 0.0
+    for r, theta, a2 in rounds:
+        theta *= 0.5 * factor[r]
+        widest = max(widest, float(theta.max()))
+        np.tan(theta, out=theta)
+        theta *= a2
+        area[r] += theta.sum(axis=0)
+    if widest >= 0.5 * math.pi:
+        raise InputError(
+            f"a redistributed neighbour angle reached {2 * widest:.6g} rad >= π, where the "
+            f"half-plane cell is unbounded; radii {radii.tolist()} are too disperse for this "
+            f"construction (radius ratio below ~6 stays safe)")
+    phi = math.pi * rc * rc / area
+    return phi, count, rc, THETA_C - total
+
+
+def _run_chunks(tasks):
+    return [_chunk(*t) for t in tasks]
+
+
+def simulate(
+    gaps,
+    radii: Sequence[float] = PAPER_RADII,
+    weights: Sequence[float] | None = PAPER_WEIGHTS,
+    *,
+    samples: int = 10_000,
+    seed: int | None = None,
+    redistribute: str = "paper",
+    construction: str = "half",
+    block: int | None = None,
+    jobs: int = 1,
+) -> ModelResult:
+    """Monte Carlo of the granocentric model: `samples` independent cells.
+
+    Parameters
+    ----------
+    gaps : Delta, Exponential, Empirical or Contact
+        P(s), in the length unit of the radii (any object with ``sample(rng, size)`` and
+        ``mean`` works).
+    radii : (K,) array_like of float
+        Discrete radii of P(r), > 0 (default the paper's 43, 29).
+    weights : (K,) array_like of float, optional
+        Relative number weights, > 0 (default 1 large : 2 small; None for equal weights).
+    samples : int
+        Number of cells M (the paper uses 10^4).
+    seed : int, optional
+        The same seed, sizes and options give the same samples, whatever `jobs` is.
+    redistribute : {"paper", "exact", "none"}
+        How Θ_ex is shared among the neighbours (module docstring).
+    construction : {"half", "radical"}
+        Distance of the cell boundary from the centre (module docstring).
+    block : int, optional
+        Neighbours drawn per sample and round; by default expected n̄ + 2. Any value >= 1 gives
+        the same distribution (only the speed and the random stream change).
+    jobs : int
+        Worker processes (1: in this process).
+
+    Returns
+    -------
+    ModelResult
+    """
+    gaps = _check_gaps(gaps)
+    r, w = _size_distribution(radii, weights)
+    samples = _count("samples", samples, 1)
+    seed = _check_seed(seed)
+    redistribute = _choice("redistribute", redistribute, REDISTRIBUTIONS)
+    construction = _choice("construction", construction, CONSTRUCTIONS)
+    jobs = _count("jobs", jobs, 1)
+    block = _block_size(r, w, gaps) if block is None else _count("block", block, 1)
+    cdf = np.cumsum(w)[:-1]
+    sizes = [_CHUNK] * (samples // _CHUNK) + ([samples % _CHUNK] if samples % _CHUNK else [])
+    seq = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+    tasks = [(child, m, r, cdf, gaps, block, redistribute, construction)
+             for child, m in zip(seq.spawn(len(sizes)), sizes)]
+    if jobs == 1 or len(tasks) == 1:
+        parts = _run_chunks(tasks)
+    else:
+        groups = [tasks[i::jobs] for i in range(min(jobs, len(tasks)))]
+        with ProcessPoolExecutor(max_workers=len(groups)) as pool:
+            done = list(pool.map(_run_chunks, groups))
+        parts = [None] * len(tasks)
+        for g, res in enumerate(done):
+            parts[g::len(groups)] = res
+    phi, n, rc, ex = (np.concatenate([p[i] for p in parts]) for i in range(4))
+    for a in (phi, n, rc, ex):
+        a.setflags(write=False)
+    return ModelResult(phi=phi, n=n, r_c=rc, theta_ex=ex, gaps=gaps, radii=r, weights=w,
+                       redistribute=redistribute, construction=construction,
+                       seed=seed if not isinstance(seed, np.random.SeedSequence) else None)
+
+
+def sweep(
+    family: str | Callable[[float], object],
+    s_means,
+    radii: Sequence[float] = PAPER_RADII,
+    weights: Sequence[float] | None = PAPER_WEIGHTS,
+    *,
+    samples: int = 10_000,
+    seed: int | None = 0,
+    redistribute: str = "paper",
+    construction: str = "half",
+    block: int | None = None,
+    jobs: int = 1,
+) -> Sweep:
+    """σ²(φ̄) and n̄(φ̄) along a family of gap laws as the mean gap s̄ varies.
+
+    Every step uses the same `seed` (common random numbers), so the curves are smooth and the
+    differences between steps are not sampling noise (with `Delta` gaps and a `block` large
+    enough that no sample is extended, the radius draws are identical at every step).
+
+    Parameters
+    ----------
+    family : {"delta", "exponential"} or callable
+        ``"delta"``: Delta(s̄); ``"exponential"``: Exponential(s̄); or a function s̄ -> gaps.
+    s_means : (K,) array_like of float
+        Mean gaps, >= 0, in the length unit of the radii.
+    radii, weights, samples, seed, redistribute, construction, block, jobs
+        As for :func:`simulate`.
+
+    Returns
+    -------
+    Sweep
+    """
+    if callable(family):
+        make, name = family, getattr(family, "__name__", "custom")
+    elif family in ("delta", "exponential"):
+        make, name = {"delta": Delta, "exponential": Exponential}[family], family
+    else:
+        raise InputError(f"{family!r} is not a valid sweep family. Please choose one of 'delta', "
+                         f"'exponential' (or pass a function s_mean -> gaps)")
+    try:
+        s = np.asarray(s_means, dtype=float).ravel()
+    except (TypeError, ValueError):
+        raise InputError(f"s_means must be numbers, got {s_means!r}") from None
+    if s.size == 0:
+        raise InputError("s_means: got an empty list, expected at least one mean gap")
+    seed = _check_seed(seed)
+    rows = []
+    for value in s:
+        res = simulate(make(float(value)), radii, weights, samples=samples, seed=seed,
+                       redistribute=redistribute, construction=construction, block=block, jobs=jobs)
+        st = res.summary()
+        rows.append([res.gaps.mean] + [st[k] for k in
+                                       ("phi_mean", "phi_var", "n_mean", "phi_mean_se", "phi_var_se", "n_mean_se")])
+    cols = np.array(rows, dtype=float).T
+    for c in cols:
+        c.setflags(write=False)
+    return Sweep(name, *cols)
