@@ -502,6 +502,10 @@ class Sweep:
 # --------------------------------------------------------------------------------------------
 
 def _size_distribution(radii, weights) -> tuple[np.ndarray, np.ndarray]:
+    if radii is None:
+        radii = PAPER_RADII
+        if weights is None:
+            weights = PAPER_WEIGHTS
     try:
         r = np.asarray(radii, dtype=float).ravel()
     except (TypeError, ValueError):
@@ -653,8 +657,8 @@ def _run_chunks(tasks):
 
 def simulate(
     gaps,
-    radii: Sequence[float] = PAPER_RADII,
-    weights: Sequence[float] | None = PAPER_WEIGHTS,
+    radii: Sequence[float] | None = None,
+    weights: Sequence[float] | None = None,
     *,
     samples: int = 10_000,
     seed: int | None = None,
@@ -670,10 +674,11 @@ def simulate(
     gaps : Delta, Exponential, Empirical or Contact
         P(s), in the length unit of the radii (any object with ``sample(rng, size)`` and
         ``mean`` works).
-    radii : (K,) array_like of float
-        Discrete radii of P(r), > 0 (default the paper's 43, 29).
+    radii : (K,) array_like of float, optional
+        Discrete radii of P(r), > 0. Default: the paper's `PAPER_RADII` (43, 29) with
+        `PAPER_WEIGHTS` (1 large : 2 small).
     weights : (K,) array_like of float, optional
-        Relative number weights, > 0 (default 1 large : 2 small; None for equal weights).
+        Relative number weights of the radii, > 0; equal weights if omitted with given radii.
     samples : int
         Number of cells M (the paper uses 10^4).
     seed : int, optional
@@ -725,8 +730,8 @@ def simulate(
 def sweep(
     family: str | Callable[[float], object],
     s_means,
-    radii: Sequence[float] = PAPER_RADII,
-    weights: Sequence[float] | None = PAPER_WEIGHTS,
+    radii: Sequence[float] | None = None,
+    weights: Sequence[float] | None = None,
     *,
     samples: int = 10_000,
     seed: int | None = 0,

@@ -1,0 +1,74 @@
+"""Bad parameters of the granocentric model are `InputError`s that say what was given."""
+import math
+
+import numpy as np
+import pytest
+
+from granopack.errors import InputError
+from granopack.granocentric import (
+    Contact, Delta, Empirical, Exponential, gaps_from_spec, simulate, sweep,
+)
+
+
+@pytest.mark.parametrize("make, match", [
+    (lambda: Delta(-1.0), r"Delta gap value must be a finite number >= 0, got -1.0"),
+    (lambda: Delta(math.nan), r"Delta gap value must be a finite number >= 0, got nan"),
+    (lambda: Delta("3"), r"Delta gap value must be a number, got '3'"),
+    (lambda: Exponential(-0.5), r"Exponential mean must be a finite number >= 0, got -0.5"),
+    (lambda: Exponential(math.inf), r"Exponential mean must be a finite number >= 0"),
+    (lambda: Contact(1.5, 2.0), r"Contact p_z must be in \[0, 1\], got 1.5"),
+    (lambda: Contact(-0.1, 2.0), r"Contact p_z must be a finite number >= 0"),
+    (lambda: Contact(0.4, -2.0), r"Contact gap s must be a finite number >= 0, got -2.0"),
+    (lambda: Empirical([]), r"empty array"),
+    (lambda: Empirical([1.0, -0.2, 3.0]), r"must be >= 0: 1 of 3 are negative \(min -0.2"),
+    (lambda: Empirical([1.0, np.nan]), r"must be finite: 1 of 2 are NaN"),
+    (lambda: Empirical([30.0, 40.0], cut=29.0), r"none of the 2 gaps is below the cut 29"),
+    (lambda: Empirical([1.0], cut=0.0), r"Empirical cut must be a finite number > 0, got 0.0"),
+    (lambda: Empirical(["a"]), r"Empirical gaps must be an array of numbers"),
+    (lambda: gaps_from_spec("gamma", 1.0), r"'gamma' is not a valid gap family. Please choose one of 'delta'"),
+    (lambda: gaps_from_spec("contact", 1.0), r"gap family 'contact' takes 2 parameter\(s\), got 1"),
+])
+def test_bad_gap_laws(make, match):
+    with pytest.raises(InputError, match=match):
+        make()
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(radii=[43, 29], weights=[1, 0]), r"weights must be finite and > 0, got \[1.0, 0.0\]"),
+    (dict(radii=[43, 29], weights=[1, -2]), r"weights must be finite and > 0"),
+    (dict(radii=[43, 29], weights=[1]), r"got 2 radii but 1 weights; expected one weight per radius"),
+    (dict(radii=[43, 0]), r"radii must be finite and > 0, got \[43.0, 0.0\]"),
+    (dict(radii=[]), r"radii: got an empty list"),
+    (dict(samples=0), r"samples must be an integer >= 1, got 0"),
+    (dict(samples=2.5), r"samples must be an integer >= 1, got 2.5"),
+    (dict(seed=-1), r"seed must be None or an integer >= 0, got -1"),
+    (dict(redistribute="eq3"), r"redistribute='eq3' is not a valid option. Please choose one of 'paper', 'exact', 'none'"),
+    (dict(construction="voronoi"), r"construction='voronoi' is not a valid option. Please choose one of 'half', 'radical'"),
+    (dict(block=0), r"block must be an integer >= 1, got 0"),
+    (dict(jobs=0), r"jobs must be an integer >= 1, got 0"),
+])
+def test_bad_simulation_parameters(kwargs, match):
+    with pytest.raises(InputError, match=match):
+        simulate(Delta(1.0), **kwargs)
+
+
+def test_gaps_must_be_a_distribution():
+    with pytest.raises(InputError, match=r"gaps must be a gap distribution .* got float"):
+        simulate(1.0)
+
+
+def test_too_disperse_radii_are_refused_not_returned_as_nonsense():
+    # Two big neighbours around a tiny disk: the exact rescaling gives each exactly π, where
+    # tan(Θ̃/2) is infinite.
+    with pytest.raises(InputError, match=r"too disperse"):
+        simulate(Delta(0.0), radii=(100.0, 1.0), weights=(1.0, 1.0), samples=2000, seed=0,
+                 redistribute="exact")
+
+
+def test_bad_sweeps():
+    with pytest.raises(InputError, match=r"'gamma' is not a valid sweep family"):
+        sweep("gamma", [1.0])
+    with pytest.raises(InputError, match=r"s_means: got an empty list"):
+        sweep("delta", [])
+    with pytest.raises(InputError, match=r"Delta gap value must be a finite number >= 0, got -1.0"):
+        sweep("delta", [1.0, -1.0], samples=10)
