@@ -1,0 +1,149 @@
+"""`granopack model`: the granocentric model for one gap law, or a sweep of the mean gap."""
+from __future__ import annotations
+
+import argparse
+import os
+
+from ..errors import InputError
+from ..granocentric import (
+    CONSTRUCTIONS, REDISTRIBUTIONS, Empirical, gaps_from_spec, simulate, sweep,
+)
+from ._common import add_json_flag, number, print_json, print_table
+
+GAPS_HELP = ("gap law P(s), in the length unit of the radii: delta:S | exponential:S (mean S) | "
+             "contact:PZ:S (s=0 with probability PZ, else S) | empirical:FILE.h5[:cut] (pooled gaps "
+             "of a `granopack analyze` file; :cut keeps s < r_S)")
+
+
+def _floats(text: str) -> tuple[float, ...]:
+    try:
+        values = tuple(float(t) for t in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated numbers like 43,29, got {text!r}") from None
+    return values
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser(
+        "model",
+        help="granocentric model: P(phi), phi mean/variance and neighbour count from P(r) and P(s)",
+        description="Monte Carlo of the granocentric model (Puckett, Lechenault & Daniels 2011): "
+        "neighbours of random radius at random gap s are placed around a central disk until the "
+        "angle 2 pi is used up. Prints phi mean, variance and mean neighbour count with standard "
+        "errors, or, with --sweep, those quantities as the mean gap varies.",
+    )
+    what = p.add_mutually_exclusive_group(required=True)
+    what.add_argument("--gaps", metavar="SPEC", help=GAPS_HELP)
+    what.add_argument("--sweep", choices=("delta", "exponential"),
+                      help="sweep the mean gap of a delta or exponential P(s) (needs --from, --to, --steps)")
+    p.add_argument("--from", dest="s_from", type=number(float, 0.0), metavar="S0", help="first mean gap of --sweep")
+    p.add_argument("--to", dest="s_to", type=number(float, 0.0), metavar="S1", help="last mean gap of --sweep")
+    p.add_argument("--steps", type=number(int, 1, 10_000), metavar="K", help="number of mean gaps of --sweep")
+    p.add_argument("--radii", type=_floats, default=None, metavar="R1,R2,...",
+                   help="radii of P(r) (default 43,29, the paper's)")
+    p.add_argument("--weights", type=_floats, default=None, metavar="W1,W2,...",
+                   help="relative number of each radius (default 1,2 with the default radii, else equal)")
+    p.add_argument("--samples", type=number(int, 1, 10**9), default=10_000,
+                   help="Monte Carlo cells (per sweep step); default 10000 as the paper")
+    p.add_argument("--seed", type=number(int, 0), default=0, help="random seed (default 0)")
+    p.add_argument("--redistribute", choices=REDISTRIBUTIONS, default="paper",
+                   help="share of the leftover angle: paper = Eq. 3 as printed (default), exact = "
+                   "rescale to 2 pi, none")
+    p.add_argument("--construction", choices=CONSTRUCTIONS, default="half",
+                   help="cell boundary at the half gap (default) or the radical (Voronoi-like) distance")
+    p.add_argument("--jobs", type=number(int, 1, 256), default=1, help="worker processes (default 1)")
+    p.add_argument("--plot", metavar="DIR", help="write PNGs: P(phi) for --gaps; sigma^2(phi) and n(phi) for --sweep")
+    add_json_flag(p)
+    p.set_defaults(run=run)
+
+
+def parse_gaps(spec: str):
+    """A gap distribution from a ``--gaps`` spec (see `GAPS_HELP`)."""
+    family, _, rest = spec.partition(":")
+    if family == "empirical":
+        path, cut = rest, False
+        if path.endswith(":cut"):
+            path, cut = path[: -len(":cut")], True
+        if not path:
+            raise InputError(f"--gaps {spec!r}: expected empirical:FILE.h5 or empirical:FILE.h5:cut")
+        from ..store import read_gaps  # model -> store is downstream of the model itself
+
+        gaps, r_small = read_gaps(path)
+        return Empirical(gaps, cut=r_small if cut else None)
+    valid = "delta:S, exponential:S, contact:PZ:S or empirical:FILE.h5[:cut]"
+    if family not in ("delta", "exponential", "contact"):
+        raise InputError(f"--gaps {spec!r}: unknown gap family {family!r}; expected {valid}")
+    try:
+        params = [float(t) for t in rest.split(":")] if rest else []
+    except ValueError:
+        raise InputError(f"--gaps {spec!r}: parameters must be numbers; expected {valid}") from None
+    try:
+        return gaps_from_spec(family, *params)
+    except InputError as exc:
+        raise InputError(f"--gaps {spec!r}: {exc}") from None
+
+
+def run(args: argparse.Namespace) -> int:
+    common = dict(samples=args.samples, seed=args.seed, redistribute=args.redistribute,
+                  construction=args.construction, jobs=args.jobs)
+    radii, weights = args.radii, args.weights
+    if weights is not None and radii is None:
+        raise InputError("--weights needs --radii (the default radii 43,29 come with weights 1,2)")
+    if args.sweep is None:
+        for flag in ("s_from", "s_to", "steps"):
+            if getattr(args, flag) is not None:
+                raise InputError(f"--{flag.removeprefix('s_')} belongs to --sweep, not to --gaps")
+        return _single(args, radii, weights, common)
+    missing = [f"--{f.removeprefix('s_')}" for f in ("s_from", "s_to", "steps") if getattr(args, f) is None]
+    if missing:
+        raise InputError(f"--sweep {args.sweep} needs {', '.join(missing)}")
+    return _sweep(args, radii, weights, common)
+
+
+def _single(args, radii, weights, common) -> int:
+    gaps = parse_gaps(args.gaps)
+    res = simulate(gaps, radii, weights, **common)
+    out = {**res.summary(), "gaps": repr(gaps), "redistribute": res.redistribute,
+           "construction": res.construction, "radii": res.radii.tolist(), "weights": res.weights.tolist()}
+    if args.plot:
+        from ..compare import plot_pdf
+
+        out["plots"] = [plot_pdf(None, {gaps.label: res}, os.path.join(args.plot, "model_pdf.png"),
+                                 title=repr(gaps))]
+    if args.json:
+        print_json(out)
+    else:
+        print_table([
+            ("gaps", out["gaps"]), ("samples", res.samples), ("s_mean", res.gaps.mean),
+            ("phi_mean", f"{res.phi_mean:.6f} ± {res.phi_mean_se:.2g}"),
+            ("phi_var", f"{res.phi_var:.6g} ± {res.phi_var_se:.2g}"),
+            ("n_mean", f"{res.n_mean:.4f} ± {res.n_mean_se:.2g}"),
+        ] + [("plot", p) for p in out.get("plots", [])])
+    return 0
+
+
+def _sweep(args, radii, weights, common) -> int:
+    import numpy as np
+
+    if args.s_to < args.s_from:
+        raise InputError(f"--to {args.s_to} is below --from {args.s_from}; expected S0 <= S1")
+    s = np.linspace(args.s_from, args.s_to, args.steps)
+    sw = sweep(args.sweep, s, radii, weights, **common)
+    out = sw.to_dict()
+    if args.plot:
+        from ..compare import plot_neighbours, plot_variance_plane
+
+        label = {"delta": "P^δ(s)", "exponential": "P^λ(s)"}[args.sweep]
+        out["plots"] = [
+            plot_variance_plane(os.path.join(args.plot, f"sweep_{args.sweep}_variance.png"), curves={label: sw}),
+            plot_neighbours(os.path.join(args.plot, f"sweep_{args.sweep}_neighbours.png"), curves={label: sw}),
+        ]
+    if args.json:
+        print_json(out)
+        return 0
+    print(f"{'s_mean':>10} {'phi_mean':>10} {'phi_var':>11} {'n_mean':>8}")
+    for row in zip(sw.s_mean, sw.phi_mean, sw.phi_var, sw.n_mean):
+        print(f"{row[0]:10.5g} {row[1]:10.6f} {row[2]:11.5g} {row[3]:8.4f}")
+    for path in out.get("plots", []):
+        print(f"plot {path}")
+    return 0

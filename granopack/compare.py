@@ -1,0 +1,268 @@
+"""Measured P(φ) against the granocentric model's (the paper's section "Comparison").
+
+Plain arrays in, small result objects and PNGs out:
+
+- :func:`compare`: differences in φ̄ and σ² and two distances between the distributions, the
+  two-sample Kolmogorov–Smirnov statistic (with its p-value) and the 1-Wasserstein distance;
+- :func:`predict_families`: the paper's four P(s) for one measured run (P^exp, P^exp,cut,
+  P^λ and P^δ with λ = s̄ of the measured gaps);
+- :func:`plot_pdf`, :func:`plot_variance_plane`, :func:`plot_neighbours`: overlay of measured and
+  predicted P(φ), the σ²(φ̄) plane with measured points and model curves (Fig. 5a) and n̄(φ̄)
+  (Fig. 5b). Matplotlib is used through its Agg canvas only; no window is ever opened.
+"""
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import asdict, dataclass
+from typing import Mapping
+
+import numpy as np
+from scipy import stats
+
+from .errors import InputError
+from .granocentric import Delta, Empirical, Exponential, ModelResult, Sweep, simulate
+
+__all__ = ["Comparison", "compare", "predict_families", "plot_pdf", "plot_variance_plane", "plot_neighbours",
+           "FAMILIES"]
+
+#: The paper's four gap laws, in its order, with their legend labels.
+FAMILIES = {"exp": "P^exp(s)", "exp_cut": "P^exp,cut(s)", "exponential": "P^λ(s)", "delta": "P^δ(s)"}
+
+
+def _phi_array(name: str, values) -> np.ndarray:
+    if isinstance(values, ModelResult):
+        return values.phi
+    try:
+        a = np.asarray(values, dtype=float).ravel()
+    except (TypeError, ValueError):
+        raise InputError(f"{name} must be an array of local area fractions, got {type(values).__name__}") from None
+    if a.size == 0:
+        raise InputError(f"{name}: got an empty array, expected at least one φ value")
+    if not np.all(np.isfinite(a)) or np.any(a <= 0):
+        bad = int(np.sum(~np.isfinite(a) | (a <= 0)))
+        raise InputError(f"{name} must be finite and > 0: {bad} of {a.size} values are not")
+    return a
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """Measured vs predicted P(φ).
+
+    Attributes
+    ----------
+    n_measured, n_model : int
+        Sample sizes.
+    phi_mean_measured, phi_mean_model, phi_var_measured, phi_var_model : float
+        φ̄ and σ² (population variance) of each.
+    d_phi_mean, d_phi_var : float
+        Model minus measured.
+    ks, ks_pvalue : float
+        Two-sample Kolmogorov–Smirnov statistic sup|F_model − F_measured| and its p-value.
+    wasserstein : float
+        1-Wasserstein (earth mover's) distance between the two empirical distributions, in
+        units of φ.
+    """
+
+    n_measured: int
+    n_model: int
+    phi_mean_measured: float
+    phi_mean_model: float
+    phi_var_measured: float
+    phi_var_model: float
+    d_phi_mean: float
+    d_phi_var: float
+    ks: float
+    ks_pvalue: float
+    wasserstein: float
+
+    def to_dict(self) -> dict:
+        """The fields as a dict (for JSON)."""
+        return asdict(self)
+
+
+def compare(measured_phi, model) -> Comparison:
+    """Compare measured local area fractions with model samples.
+
+    Parameters
+    ----------
+    measured_phi : (N,) array_like of float
+        Measured φ_i = π r_i² / V_i (pooled over frames).
+    model : ModelResult or (M,) array_like of float
+        Granocentric samples (or any other φ samples).
+
+    Returns
+    -------
+    Comparison
+    """
+    a = _phi_array("measured phi", measured_phi)
+    b = _phi_array("model phi", model)
+    ks = stats.ks_2samp(b, a)
+    return Comparison(
+        n_measured=int(a.size), n_model=int(b.size),
+        phi_mean_measured=float(a.mean()), phi_mean_model=float(b.mean()),
+        phi_var_measured=float(a.var()), phi_var_model=float(b.var()),
+        d_phi_mean=float(b.mean() - a.mean()), d_phi_var=float(b.var() - a.var()),
+        ks=float(ks.statistic), ks_pvalue=float(ks.pvalue),
+        wasserstein=float(stats.wasserstein_distance(a, b)),
+    )
+
+
+def predict_families(gaps, r_small: float, radii=None, weights=None, *, samples: int = 10_000,
+                     seed: int | None = 0, **options) -> dict[str, ModelResult]:
+    """The model for one measured run with the paper's four P(s).
+
+    Parameters
+    ----------
+    gaps : (K,) array_like of float
+        Measured edge-to-edge gaps s >= 0 (pooled), in the length unit of the radii.
+    r_small : float
+        r_S, the smallest radius: P^exp,cut keeps s < r_S.
+    radii, weights : optional
+        P(r), as for `granocentric.simulate` (default the paper's bidisperse mixture).
+    samples, seed : int
+        Per family; every family uses the same seed.
+    **options
+        ``redistribute``, ``construction``, ``block``, ``jobs`` for `granocentric.simulate`.
+
+    Returns
+    -------
+    dict
+        ``{"exp", "exp_cut", "exponential", "delta"}`` -> ModelResult, λ = s̄ of `gaps`.
+    """
+    emp = Empirical(gaps)
+    laws = {"exp": emp, "exp_cut": Empirical(emp.samples, cut=r_small),
+            "exponential": Exponential(emp.mean), "delta": Delta(emp.mean)}
+    return {k: simulate(g, radii, weights, samples=samples, seed=seed, **options) for k, g in laws.items()}
+
+
+# ------------------------------------------------------------------------------ plots
+
+def _figure(width=5.0, height=3.8):
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(width, height), dpi=120)
+    FigureCanvasAgg(fig)
+    return fig, fig.add_subplot(111)
+
+
+def _save(fig, path) -> str:
+    path = os.fspath(path)
+    folder = os.path.dirname(path)
+    if folder:
+        os.makedirs(folder, exist_ok=True)
+    fig.tight_layout()
+    fig.savefig(path)
+    return path
+
+
+def plot_pdf(measured_phi, models: Mapping[str, object], path, *, bins: int = 60, title: str | None = None) -> str:
+    """Overlay of the measured P(φ) (line) and model P^g(φ) (markers), as the paper's Fig. 4.
+
+    Parameters
+    ----------
+    measured_phi : (N,) array_like of float, or None
+    models : mapping of str to ModelResult or (M,) array_like
+        Legend label -> predicted φ samples.
+    path : str or os.PathLike
+        PNG to write (folders are created).
+    bins : int
+        Common bins over the range of all samples.
+
+    Returns
+    -------
+    str
+        The path written.
+    """
+    arrays = {k: _phi_array(f"model {k!r} phi", v) for k, v in models.items()}
+    meas = None if measured_phi is None else _phi_array("measured phi", measured_phi)
+    pooled = np.concatenate([a for a in arrays.values()] + ([meas] if meas is not None else []))
+    edges = np.histogram_bin_edges(pooled, bins=bins)
+    centres = 0.5 * (edges[1:] + edges[:-1])
+    fig, ax = _figure()
+    if meas is not None:
+        dens, _ = np.histogram(meas, bins=edges, density=True)
+        ax.plot(centres, dens, "k--", label=f"measured (N={meas.size})")
+    for marker, (label, a) in zip("os^Dv<>", arrays.items()):
+        dens, _ = np.histogram(a, bins=edges, density=True)
+        ax.plot(centres, dens, marker, ms=3.5, mfc="none", ls="", label=label)
+    ax.set_xlabel("φ")
+    ax.set_ylabel("P(φ)")
+    if title:
+        ax.set_title(title)
+    ax.legend(fontsize=8)
+    return _save(fig, path)
+
+
+def _xy(obj, y: str) -> tuple[np.ndarray, np.ndarray]:
+    if isinstance(obj, (Sweep, ModelResult)):
+        return np.atleast_1d(obj.phi_mean), np.atleast_1d(getattr(obj, y))
+    if isinstance(obj, (list, tuple)) and obj and all(isinstance(o, ModelResult) for o in obj):
+        return np.array([o.phi_mean for o in obj]), np.array([getattr(o, y) for o in obj])
+    try:
+        x, v = obj
+        return np.asarray(x, float).ravel(), np.asarray(v, float).ravel()
+    except (TypeError, ValueError):
+        raise InputError(f"a curve must be a Sweep, ModelResult(s) or a pair (phi_mean, {y}), "
+                         f"got {type(obj).__name__}") from None
+
+
+def _plane(y: str, ylabel: str, measured, curves, points, path, title) -> str:
+    fig, ax = _figure()
+    if measured is not None:
+        mx, my = _xy(measured, y)
+        ax.plot(mx, my, "ks", ms=5, label="measured")
+    for marker, (label, obj) in zip("o+^Dv<>", (points or {}).items()):
+        x, v = _xy(obj, y)
+        ax.plot(x, v, marker, ms=6, ls="", label=label)
+    for style, (label, obj) in zip(("-", "--", "-.", ":"), (curves or {}).items()):
+        x, v = _xy(obj, y)
+        ax.plot(x, v, style, lw=1.2, label=label)
+    ax.set_xlabel("φ̄")
+    ax.set_ylabel(ylabel)
+    if title:
+        ax.set_title(title)
+    ax.legend(fontsize=8)
+    return _save(fig, path)
+
+
+def plot_variance_plane(path, *, measured=None, curves: Mapping[str, object] | None = None,
+                        points: Mapping[str, object] | None = None, title: str | None = None) -> str:
+    """σ²(φ̄): measured points, model predictions per run and model sweep curves (Fig. 5a).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        PNG to write.
+    measured : pair of (K,) array_like, optional
+        Measured (φ̄, σ²) of each run (black squares).
+    curves : mapping of str to Sweep (or pair of arrays), optional
+        Lines, e.g. the δ and exponential sweeps.
+    points : mapping of str to ModelResult, list of ModelResult or pair of arrays, optional
+        Markers, e.g. each family's prediction for each measured run.
+
+    Returns
+    -------
+    str
+    """
+    return _plane("phi_var", "σ²", measured, curves, points, path, title)
+
+
+def plot_neighbours(path, *, measured=None, curves: Mapping[str, object] | None = None,
+                    points: Mapping[str, object] | None = None, title: str | None = None) -> str:
+    """n̄(φ̄), the mean number of neighbours against φ̄ (Fig. 5b); arguments as
+    :func:`plot_variance_plane` with n̄ in place of σ²."""
+    return _plane("n_mean", "n̄", measured, curves, points, path, title)
+
+
+def sweep_range(s_mean: float, *, low: float = 0.02, steps: int = 25) -> np.ndarray:
+    """Mean gaps from `low` × s̄ to 1.5 × s̄ (the paper's open markers extend below s̄_exp).
+
+    Returns
+    -------
+    (steps,) float64
+    """
+    if not (math.isfinite(s_mean) and s_mean > 0):
+        raise InputError(f"mean gap must be finite and > 0, got {s_mean!r}")
+    return np.linspace(low * s_mean, 1.5 * s_mean, steps)
