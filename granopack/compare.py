@@ -23,8 +23,8 @@ from scipy import stats
 from .errors import InputError
 from .granocentric import Delta, Empirical, Exponential, ModelResult, Sweep, simulate
 
-__all__ = ["Comparison", "compare", "predict_families", "plot_pdf", "plot_variance_plane", "plot_neighbours",
-           "FAMILIES"]
+__all__ = ["FAMILIES", "Comparison", "compare", "plot_neighbours", "plot_pdf", "plot_variance_plane",
+           "predict_families", "sweep_range"]
 
 #: The paper's four gap laws, in its order, with their legend labels.
 FAMILIES = {"exp": "P^exp(s)", "exp_cut": "P^exp,cut(s)", "exponential": "P^λ(s)", "delta": "P^δ(s)"}
@@ -147,6 +147,15 @@ def _figure(width=5.0, height=3.8):
     return fig, fig.add_subplot(111)
 
 
+def _tex(label: str) -> str:
+    """'P^δ(s)' -> mathtext '$P^{\\delta}(s)$' for legends; other labels unchanged."""
+    if not label.startswith("P^"):
+        return label
+    head, paren, tail = label[2:].partition("(")
+    head = head.replace("δ", r"\delta").replace("λ", r"\lambda")
+    return f"$P^{{{head}}}" + (f"({tail}" if paren else "") + "$"
+
+
 def _save(fig, path) -> str:
     path = os.fspath(path)
     folder = os.path.dirname(path)
@@ -186,7 +195,7 @@ def plot_pdf(measured_phi, models: Mapping[str, object], path, *, bins: int = 60
         ax.plot(centres, dens, "k--", label=f"measured (N={meas.size})")
     for marker, (label, a) in zip("os^Dv<>", arrays.items()):
         dens, _ = np.histogram(a, bins=edges, density=True)
-        ax.plot(centres, dens, marker, ms=3.5, mfc="none", ls="", label=label)
+        ax.plot(centres, dens, marker, ms=3.5, mfc="none", ls="", label=_tex(label))
     ax.set_xlabel("φ")
     ax.set_ylabel("P(φ)")
     if title:
@@ -215,10 +224,10 @@ def _plane(y: str, ylabel: str, measured, curves, points, path, title) -> str:
         ax.plot(mx, my, "ks", ms=5, label="measured")
     for marker, (label, obj) in zip("o+^Dv<>", (points or {}).items()):
         x, v = _xy(obj, y)
-        ax.plot(x, v, marker, ms=6, ls="", label=label)
+        ax.plot(x, v, marker, ms=6, ls="", label=_tex(label))
     for style, (label, obj) in zip(("-", "--", "-.", ":"), (curves or {}).items()):
         x, v = _xy(obj, y)
-        ax.plot(x, v, style, lw=1.2, label=label)
+        ax.plot(x, v, style, lw=1.2, label=_tex(label))
     ax.set_xlabel("φ̄")
     ax.set_ylabel(ylabel)
     if title:

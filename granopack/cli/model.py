@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
 
 from ..errors import InputError
 from ..granocentric import (
@@ -118,7 +119,7 @@ def _single(args, radii, weights, common) -> int:
             ("phi_mean", f"{res.phi_mean:.6f} ± {res.phi_mean_se:.2g}"),
             ("phi_var", f"{res.phi_var:.6g} ± {res.phi_var_se:.2g}"),
             ("n_mean", f"{res.n_mean:.4f} ± {res.n_mean_se:.2g}"),
-        ] + [("plot", p) for p in out.get("plots", [])])
+        ] + [("plot", p) for p in out.get("plots", [])], file=sys.stdout)  # the stdout of now
     return 0
 
 

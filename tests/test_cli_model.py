@@ -1,0 +1,124 @@
+"""`granopack model` through `granopack.cli.main` and once through the installed script."""
+import json
+import math
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from granopack.cli import main
+
+KEYS = ("phi_mean", "phi_var", "n_mean", "phi_mean_se", "phi_var_se", "n_mean_se")
+
+
+def run_json(capsys, *argv):
+    assert main(["model", *argv, "--json"]) == 0
+    return json.loads(capsys.readouterr().out)
+
+
+def test_json_keys_and_closed_form(capsys):
+    out = run_json(capsys, "--gaps", "delta:0", "--radii", "1", "--samples", "500")
+    for key in KEYS:
+        assert key in out
+    assert out["phi_mean"] == pytest.approx(math.pi / math.sqrt(12), abs=1e-12)
+    assert out["n_mean"] == 6 and out["phi_var"] < 1e-24 and out["n_mean_se"] == 0
+
+
+def test_monodisperse_gap_closed_form_with_options(capsys):
+    r, s = 2.0, 1.0
+    theta = 2 * math.asin(r / (2 * r + s))
+    n = math.floor(2 * math.pi / theta)
+    out = run_json(capsys, "--gaps", f"delta:{s}", "--radii", f"{r}", "--redistribute", "exact",
+                   "--construction", "radical", "--samples", "100")
+    assert out["n_mean"] == n
+    assert out["phi_mean"] == pytest.approx(math.pi * r * r / (n * (r + s / 2) ** 2 * math.tan(math.pi / n)), rel=1e-13)
+    assert out["redistribute"] == "exact" and out["construction"] == "radical"
+
+
+def test_seed_reproduces_and_defaults_are_the_paper(capsys):
+    a = run_json(capsys, "--gaps", "exponential:8", "--seed", "4")
+    b = run_json(capsys, "--gaps", "exponential:8", "--seed", "4")
+    c = run_json(capsys, "--gaps", "exponential:8", "--seed", "5")
+    assert a == b and a["phi_mean"] != c["phi_mean"]
+    assert a["samples"] == 10_000 and a["radii"] == [43.0, 29.0]
+    assert a["weights"] == pytest.approx([1 / 3, 2 / 3]) and a["redistribute"] == "paper"
+    assert a["construction"] == "half"
+    d = run_json(capsys, "--gaps", "contact:0.4:8", "--radii", "43,29", "--weights", "1,2", "--samples", "20000")
+    assert d["s_mean"] == pytest.approx(0.6 * 8)
+
+
+def test_table_output(capsys):
+    assert main(["model", "--gaps", "exponential:8", "--samples", "2000"]) == 0
+    out = capsys.readouterr().out
+    assert "phi_mean" in out and "±" in out and "Exponential(8.0)" in out
+
+
+def test_sweep_json_and_plots(capsys, tmp_path):
+    out = run_json(capsys, "--sweep", "exponential", "--from", "0.5", "--to", "10", "--steps", "4",
+                   "--samples", "3000", "--plot", str(tmp_path / "p"))
+    assert out["family"] == "exponential"
+    assert out["s_mean"] == pytest.approx(np.linspace(0.5, 10, 4))
+    assert len(out["phi_var"]) == 4 and all(len(out[k]) == 4 for k in KEYS)
+    assert np.all(np.diff(out["phi_mean"]) < 0)  # larger gaps, looser cells
+    for path in out["plots"]:
+        assert os.path.getsize(path) > 1000 and open(path, "rb").read(4) == b"\x89PNG"
+    assert main(["model", "--sweep", "delta", "--from", "0", "--to", "5", "--steps", "3", "--samples", "500"]) == 0
+    assert len(capsys.readouterr().out.strip().splitlines()) == 4
+
+
+def test_single_plot(capsys, tmp_path):
+    out = run_json(capsys, "--gaps", "delta:5", "--samples", "2000", "--plot", str(tmp_path))
+    assert out["plots"] == [str(tmp_path / "model_pdf.png")] and os.path.getsize(out["plots"][0]) > 1000
+
+
+@pytest.mark.parametrize("argv, match", [
+    (["--gaps", "gamma:3"], r"--gaps 'gamma:3': unknown gap family 'gamma'; expected delta:S"),
+    (["--gaps", "delta:-1"], r"--gaps 'delta:-1': Delta gap value must be a finite number >= 0, got -1.0"),
+    (["--gaps", "delta:x"], r"--gaps 'delta:x': parameters must be numbers"),
+    (["--gaps", "delta"], r"takes 1 parameter\(s\), got 0"),
+    (["--gaps", "contact:2:8"], r"Contact p_z must be in \[0, 1\], got 2.0"),
+    (["--gaps", "exponential:-3"], r"Exponential mean must be a finite number >= 0"),
+    (["--gaps", "empirical:"], r"expected empirical:FILE.h5 or empirical:FILE.h5:cut"),
+    (["--gaps", "delta:1", "--radii", "43,29", "--weights", "1,0"], r"weights must be finite and > 0, got \[1.0, 0.0\]"),
+    (["--gaps", "delta:1", "--radii", "43,29", "--weights", "1"], r"got 2 radii but 1 weights"),
+    (["--gaps", "delta:1", "--radii", "43,-29"], r"radii must be finite and > 0"),
+    (["--gaps", "delta:1", "--weights", "1,2"], r"--weights needs --radii"),
+    (["--gaps", "delta:1", "--from", "2"], r"--from belongs to --sweep"),
+    (["--sweep", "delta", "--from", "0"], r"--sweep delta needs --to, --steps"),
+    (["--sweep", "delta", "--from", "3", "--to", "1", "--steps", "3"], r"--to 1.0 is below --from 3.0"),
+])
+def test_bad_values_are_one_line_and_exit_2(capsys, argv, match):
+    assert main(["model", *argv]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("granopack model: error: ") and err.count("\n") == 1
+    assert __import__("re").search(match, err), err
+
+
+@pytest.mark.parametrize("argv", [
+    ["--gaps", "delta:1", "--radii", "a,b"],
+    ["--gaps", "delta:1", "--samples", "0"],
+    ["--gaps", "delta:1", "--redistribute", "eq3"],
+    ["--gaps", "delta:1", "--construction", "voronoi"],
+    ["--sweep", "gamma", "--from", "0", "--to", "1", "--steps", "2"],
+    ["--gaps", "delta:1", "--sweep", "delta"],
+    [],
+])
+def test_argparse_errors_are_one_line_and_exit_2(capsys, argv):
+    with pytest.raises(SystemExit) as info:
+        main(["model", *argv])
+    assert info.value.code == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "error:" in err
+
+
+def test_installed_script():
+    exe = os.path.join(os.path.dirname(sys.executable), "granopack")
+    ok = subprocess.run([exe, "model", "--gaps", "delta:0", "--radii", "1", "--samples", "100", "--json"],
+                        capture_output=True, text=True, timeout=60)
+    assert ok.returncode == 0, ok.stderr
+    assert json.loads(ok.stdout)["phi_mean"] == pytest.approx(math.pi / math.sqrt(12), abs=1e-12)
+    bad = subprocess.run([exe, "model", "--gaps", "exponential:-1"], capture_output=True, text=True, timeout=60)
+    assert bad.returncode == 2 and bad.stdout == ""
+    assert bad.stderr.count("\n") == 1 and "Exponential mean must be" in bad.stderr
