@@ -655,6 +655,52 @@ def _run_chunks(tasks):
     return [_chunk(*t) for t in tasks]
 
 
+def _result_views(buf, m: int):
+    """phi, n, r_c, theta_ex laid out one after the other in a buffer of 32 m bytes."""
+    return (np.ndarray(m, np.float64, buf, 0), np.ndarray(m, np.int64, buf, 8 * m),
+            np.ndarray(m, np.float64, buf, 16 * m), np.ndarray(m, np.float64, buf, 24 * m))
+
+
+def _run_into_shared(job):
+    """Worker: simulate some chunks and write them into the parent's shared result buffer.
+
+    Returning the arrays through the pool's pipe costs as much as computing them; writing into
+    shared memory does not.
+    """
+    from multiprocessing import shared_memory
+
+    name, m, work = job
+    shm = shared_memory.SharedMemory(name=name)
+    try:
+        views = _result_views(shm.buf, m)
+        for offset, task in work:
+            for view, part in zip(views, _chunk(*task)):
+                view[offset:offset + part.size] = part
+        del views
+    finally:
+        shm.close()
+
+
+def _run_pool(tasks, sizes, samples, jobs):
+    """The chunks on `jobs` worker processes, results through shared memory."""
+    from multiprocessing import shared_memory
+
+    offsets = np.concatenate([[0], np.cumsum(sizes)[:-1]]).tolist()
+    shm = shared_memory.SharedMemory(create=True, size=32 * samples)
+    try:
+        work = list(zip(offsets, tasks))
+        groups = [work[i::jobs] for i in range(min(jobs, len(work)))]
+        with ProcessPoolExecutor(max_workers=len(groups)) as pool:
+            list(pool.map(_run_into_shared, [(shm.name, samples, g) for g in groups]))
+        views = _result_views(shm.buf, samples)
+        out = tuple(np.array(v) for v in views)  # copies: the shared block is freed below
+        del views
+    finally:
+        shm.close()
+        shm.unlink()
+    return out
+
+
 def simulate(
     gaps,
     radii: Sequence[float] | None = None,
@@ -712,14 +758,9 @@ def simulate(
              for child, m in zip(seq.spawn(len(sizes)), sizes)]
     if jobs == 1 or len(tasks) == 1:
         parts = _run_chunks(tasks)
+        phi, n, rc, ex = (np.concatenate([p[i] for p in parts]) for i in range(4))
     else:
-        groups = [tasks[i::jobs] for i in range(min(jobs, len(tasks)))]
-        with ProcessPoolExecutor(max_workers=len(groups)) as pool:
-            done = list(pool.map(_run_chunks, groups))
-        parts = [None] * len(tasks)
-        for g, res in enumerate(done):
-            parts[g::len(groups)] = res
-    phi, n, rc, ex = (np.concatenate([p[i] for p in parts]) for i in range(4))
+        phi, n, rc, ex = _run_pool(tasks, sizes, samples, jobs)
     for a in (phi, n, rc, ex):
         a.setflags(write=False)
     return ModelResult(phi=phi, n=n, r_c=rc, theta_ex=ex, gaps=gaps, radii=r, weights=w,
