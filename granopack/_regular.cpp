@@ -16,6 +16,7 @@
 #include <CGAL/Triangulation_face_base_with_info_2.h>
 #include <CGAL/Triangulation_vertex_base_with_info_2.h>
 
+#include <algorithm>
 #include <cstdint>
 #include <utility>
 #include <vector>
@@ -35,11 +36,16 @@ using P = K::Point_2;
 using Doubles = py::array_t<double, py::array::c_style | py::array::forcecast>;
 using Indices = py::array_t<std::int64_t>;
 
-// Returns (faces, neighbours), both (T, 3) int64, faces counter-clockwise.
-// faces[t, k] is the input index of vertex k of face t; neighbours[t, k] is the face across
-// the edge opposite vertex k, or -1 where that edge is on the convex hull.
-// If the points do not span two dimensions, both arrays have zero rows.
-static py::tuple regular_triangulation(Doubles xy, Doubles weights) {
+// The faces and edges around the first `n_primary` points (the originals; the rest are images).
+// Returns (faces, edges):
+//   faces (F, 3) int64: the finite faces with at least one primary corner, counter-clockwise,
+//     as input indices;
+//   edges (E, 4) int64: every edge with at least one primary endpoint, once, as
+//     (u, v, f, g) where f and g index `faces` for the faces on either side, -1 for an
+//     infinite face (the edge is on the convex hull).
+// Hidden points (empty power cells) appear in neither. If the points do not span two
+// dimensions, both arrays have zero rows.
+static py::tuple regular_triangulation(Doubles xy, Doubles weights, std::int64_t n_primary) {
     if (xy.ndim() != 2 || xy.shape(1) != 2) throw std::invalid_argument("xy must have shape (n, 2)");
     const auto n = xy.shape(0);
     if (weights.ndim() != 1 || weights.shape(0) != n)
@@ -51,35 +57,44 @@ static py::tuple regular_triangulation(Doubles xy, Doubles weights) {
     for (py::ssize_t i = 0; i < n; ++i) points.emplace_back(WP(P(c(i, 0), c(i, 1)), w(i)), i);
 
     RT rt;
-    std::int64_t n_faces = 0;
+    std::vector<std::int64_t> face_rows, edge_rows;
     {
         py::gil_scoped_release release;
         rt.insert(points.begin(), points.end());
         if (rt.dimension() == 2) {
-            for (auto f = rt.all_faces_begin(); f != rt.all_faces_end(); ++f) f->info() = -1;
-            for (auto f = rt.finite_faces_begin(); f != rt.finite_faces_end(); ++f) f->info() = n_faces++;
-        }
-    }
-    Indices faces({n_faces, std::int64_t(3)});
-    Indices neighbours({n_faces, std::int64_t(3)});
-    auto fv = faces.mutable_unchecked<2>();
-    auto fn = neighbours.mutable_unchecked<2>();
-    if (n_faces > 0) {
-        py::gil_scoped_release release;
-        for (auto f = rt.finite_faces_begin(); f != rt.finite_faces_end(); ++f) {
-            const auto t = f->info();
-            for (int k = 0; k < 3; ++k) {
-                fv(t, k) = f->vertex(k)->info();
-                fn(t, k) = f->neighbor(k)->info();
+            std::int64_t n_faces = 0;
+            for (auto f = rt.all_faces_begin(); f != rt.all_faces_end(); ++f) {
+                f->info() = -1;
+                if (rt.is_infinite(f)) continue;
+                const auto a = f->vertex(0)->info(), b = f->vertex(1)->info(), d = f->vertex(2)->info();
+                if (a < n_primary || b < n_primary || d < n_primary) {
+                    f->info() = n_faces++;
+                    face_rows.insert(face_rows.end(), {a, b, d});
+                }
+            }
+            for (auto e = rt.finite_edges_begin(); e != rt.finite_edges_end(); ++e) {
+                const auto f = e->first;
+                const int k = e->second;
+                const auto u = f->vertex(RT::cw(k))->info();
+                const auto v = f->vertex(RT::ccw(k))->info();
+                if (u >= n_primary && v >= n_primary) continue;
+                edge_rows.insert(edge_rows.end(), {u, v, f->info(), f->neighbor(k)->info()});
             }
         }
     }
-    return py::make_tuple(faces, neighbours);
+    const auto n_faces = static_cast<std::int64_t>(face_rows.size() / 3);
+    const auto n_edges = static_cast<std::int64_t>(edge_rows.size() / 4);
+    Indices faces({n_faces, std::int64_t(3)});
+    Indices edges({n_edges, std::int64_t(4)});
+    std::copy(face_rows.begin(), face_rows.end(), faces.mutable_data());
+    std::copy(edge_rows.begin(), edge_rows.end(), edges.mutable_data());
+    return py::make_tuple(faces, edges);
 }
 
 PYBIND11_MODULE(_regular, m) {
     m.doc() = "Regular (weighted Delaunay) triangulation of weighted 2D points, through CGAL";
     m.def("regular_triangulation", &regular_triangulation, py::arg("xy"), py::arg("weights"),
-          "Regular triangulation of points xy (n, 2) with weights (n,): (faces, neighbours), "
-          "each (T, 3) int64; neighbour -1 across a convex-hull edge.");
+          py::arg("n_primary"),
+          "Regular triangulation of points xy (n, 2) with weights (n,), restricted to the "
+          "first n_primary points: (faces (F, 3), edges (E, 4) as u, v, face, face; -1 = infinite).");
 }

@@ -19,6 +19,8 @@ lies inside its own cell.
 from __future__ import annotations
 
 import math
+import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -33,6 +35,9 @@ __all__ = ["Tessellation", "laguerre"]
 #: two cells to count as neighbours. Cocircular centres (a square lattice) give edges of
 #: length ~1e-16 × the box size that are artefacts, not contacts between cells.
 EDGE_TOL = 1e-9
+
+#: Below this many disks one thread is faster than splitting the box.
+PARALLEL_MIN = 100_000
 
 
 @dataclass(frozen=True, eq=False)
@@ -98,7 +103,9 @@ class Tessellation:
         return np.split(points[order], np.cumsum(counts)[:-1])
 
 
-def laguerre(positions, radii, box: Box, *, edge_tol: float = EDGE_TOL) -> Tessellation:
+def laguerre(
+    positions, radii, box: Box, *, edge_tol: float = EDGE_TOL, workers: int | None = None
+) -> Tessellation:
     """The Laguerre (radical Voronoi) tessellation of disks in a box.
 
     Parameters
@@ -113,6 +120,10 @@ def laguerre(positions, radii, box: Box, *, edge_tol: float = EDGE_TOL) -> Tesse
     edge_tol : float, optional
         Minimum edge length for two cells to be neighbours, relative to the mean spacing
         ``sqrt(box.area / N)``.
+    workers : int, optional
+        Threads, each triangulating one vertical strip of the box (with the neighbouring
+        disks around it). Default: 1 below 10^5 disks, else one per usable core, at most 8.
+        The result does not depend on it.
 
     Returns
     -------
@@ -128,26 +139,44 @@ def laguerre(positions, radii, box: Box, *, edge_tol: float = EDGE_TOL) -> Tesse
     if not (isinstance(edge_tol, (int, float)) and math.isfinite(edge_tol) and edge_tol >= 0):
         raise InputError(f"edge_tol must be a finite number >= 0, got {edge_tol!r}")
     n = pos.shape[0]
-    weights = rad * rad
+    if workers is None:
+        workers = 1 if n < PARALLEL_MIN else min(8, len(os.sched_getaffinity(0)))
+    if not (isinstance(workers, int) and 1 <= workers <= 64):
+        raise InputError(f"workers must be an integer in [1, 64], got {workers!r}")
     spacing = math.sqrt(box.area / n)
-    margin = 4.0 * spacing + 2.0 * float(rad.max())
-    limit = 4.0 * float(box.lengths.max()) + 8.0 * float(rad.max()) + 4.0 * spacing
+    r_max = float(rad.max())
+    margin = 4.0 * spacing + 2.0 * r_max
+    limit = 4.0 * float(box.lengths.max()) + 8.0 * r_max + 4.0 * spacing
+    cuts = box.lo[0] + box.lengths[0] * np.arange(1, workers) / workers
+    strips = list(zip(np.concatenate(([-np.inf], cuts)), np.concatenate((cuts, [np.inf]))))
     while True:
         img_pos, img_src, mirrored = _images(pos, box, margin)
         xy = np.concatenate((pos, img_pos))
-        w = np.concatenate((weights, weights[img_src]))
-        faces, neighbours = regular_triangulation(xy, w)
-        result = _cells(xy, w, faces, neighbours, n, box, margin, float(rad.max()))
-        if result is not None:
+        src = np.concatenate((np.arange(n), img_src))
+        w = (rad * rad)[src]
+        region = (np.asarray(box.lo) - margin, np.asarray(box.hi) + margin)
+        jobs = [(xy, w, n, strip, region, margin, r_max) for strip in strips]
+        if workers == 1:
+            parts = [_strip_cells(*jobs[0])]
+        else:
+            with ThreadPoolExecutor(workers) as pool:
+                parts = list(pool.map(lambda job: _strip_cells(*job), jobs))
+        if all(part is not None for part in parts):
             break
         if margin > limit:  # pragma: no cover - the margin always suffices well before this
             raise RuntimeError(f"Laguerre tessellation did not close with an image margin of {margin}")
         margin *= 2.0
-    areas, edges, centres, corners = result
-    u, v, length = edges
-    src = np.concatenate((np.arange(n), img_src))
+    areas = np.zeros(n)
+    for primary, part_areas, *_ in parts:
+        areas[primary] = part_areas
+    u, v, u_primary, v_primary, length = (np.concatenate([p[2][k] for p in parts]) for k in range(5))
+    offsets = np.cumsum([0] + [p[3].shape[0] for p in parts[:-1]])
+    centres = np.concatenate([p[3] for p in parts])
+    corners = np.concatenate([p[4] + (off, 0) for p, off in zip(parts, offsets)])
     is_mirror = np.concatenate((np.zeros(n, bool), mirrored))
-    pairs, edge_lengths = _neighbour_pairs(u, v, length, src, is_mirror, n, edge_tol * spacing)
+    pairs, edge_lengths = _neighbour_pairs(
+        src[u], src[v], u_primary, v_primary, is_mirror[u] | is_mirror[v], length, n, edge_tol * spacing
+    )
     delta = box.minimum_image(pos[pairs[:, 1]] - pos[pairs[:, 0]])
     gaps = np.hypot(delta[:, 0], delta[:, 1]) - rad[pairs[:, 0]] - rad[pairs[:, 1]]
     empty = np.ones(n, bool)
@@ -198,14 +227,23 @@ def _validated(positions, radii, box: Box) -> tuple[np.ndarray, np.ndarray]:
                 f"({box.lo[axis]}, {box.hi[axis]}); expected a centre strictly inside the walls"
             )
     pos = box.wrap(pos)
-    order = np.lexsort((rad, pos[:, 1], pos[:, 0]))
-    same = np.flatnonzero(np.all(np.diff(np.column_stack((pos, rad))[order], axis=0) == 0, axis=1))
-    if same.size:
-        i, j = sorted((int(order[same[0]]), int(order[same[0] + 1])))
-        raise InputError(
-            f"particles {i} and {j} are the same disk (centre {tuple(pos[i])}, radius {rad[i]}); "
-            "expected distinct disks"
-        )
+    # Two disks with the same centre and radius have no defined cells. Complex numbers sort
+    # by real then imaginary part: one sort finds equal centres, then only those are checked.
+    order = np.argsort(pos[:, 0] + 1j * pos[:, 1])
+    sorted_pos = pos[order]
+    dup = np.flatnonzero(np.all(sorted_pos[1:] == sorted_pos[:-1], axis=1))
+    if dup.size:
+        involved = np.unique(np.concatenate((order[dup], order[dup + 1])))
+        key = np.column_stack((pos[involved], rad[involved]))
+        ranked = involved[np.lexsort(key.T[::-1])]
+        key = np.column_stack((pos[ranked], rad[ranked]))
+        same = np.flatnonzero(np.all(key[1:] == key[:-1], axis=1))
+        if same.size:
+            i, j = sorted((int(ranked[same[0]]), int(ranked[same[0] + 1])))
+            raise InputError(
+                f"particles {i} and {j} are the same disk (centre {tuple(pos[i])}, radius {rad[i]}); "
+                "expected distinct disks"
+            )
     return pos, rad
 
 
@@ -250,75 +288,93 @@ def _images(pos: np.ndarray, box: Box, margin: float):
     return np.concatenate(chunks), np.concatenate(sources), np.concatenate(mirrored)
 
 
-def _cells(xy, w, faces, neighbours, n, box: Box, margin: float, r_max: float):
-    """Areas, edges and cell corners of the n originals, or None if the margin was too small."""
+def _strip_cells(xy, w, n, strip, region, margin, r_max):
+    """Cells of the originals (index < n) whose x lies in `strip` = [x0, x1).
+
+    The strip is triangulated with every other point (originals and images) within `margin`
+    of it. Returns None if the margin was too small, else (primary, areas, edges, centres,
+    corners) with `primary` the original indices, `edges` = (u, v, u_primary, v_primary,
+    length) indexing `xy`, `corners` (K, 2) = (row of `centres`, original index).
+    """
+    x0, x1 = strip
+    x = xy[:, 0]
+    primary = np.flatnonzero((x[:n] >= x0) & (x[:n] < x1))
+    near = (x >= x0 - margin) & (x < x1 + margin)
+    near[primary] = False
+    others = np.flatnonzero(near)
+    if primary.size == 0:  # more strips than disks
+        no = np.empty(0, np.int64)
+        no_edges = (no, no, no.astype(bool), no.astype(bool), np.empty(0))
+        return primary, np.empty(0), no_edges, np.empty((0, 2)), np.empty((0, 2), np.int64)
+    local = np.concatenate((primary, others))
+    lo, hi = region
+    lo = np.array([max(lo[0], x0 - margin), lo[1]])
+    hi = np.array([min(hi[0], x1 + margin), hi[1]])
+    faces, edges = regular_triangulation(xy[local], w[local], primary.size)
+    cells = _cells(xy[local], w[local], faces, edges, primary.size, lo, hi, r_max)
+    if cells is None:
+        return None
+    areas, (u, v, length), centres, corners = cells
+    n_p = primary.size
+    corners[:, 1] = primary[corners[:, 1]]
+    return primary, areas, (local[u], local[v], u < n_p, v < n_p, length), centres, corners
+
+
+def _cells(xy, w, faces, edges, n, lo, hi, r_max):
+    """Areas, edges and cell corners of the first n points, or None if a face may be wrong.
+
+    `faces` (F, 3) are the faces with a corner among the first n points, `edges` (E, 4) the
+    edges with such an endpoint as (u, v, face, face), from `regular_triangulation`. Every
+    point left out of `xy` lies outside the rectangle [lo, hi].
+    """
     if faces.shape[0] == 0:
         return None
-    relevant = np.flatnonzero((faces < n).any(axis=1))
-    f = faces[relevant]
-    a = xy[f[:, 0]]
-    b = xy[f[:, 1]] - a
-    c = xy[f[:, 2]] - a
-    wa = w[f[:, 0]]
-    rb = 0.5 * ((b * b).sum(1) - w[f[:, 1]] + wa)
-    rc = 0.5 * ((c * c).sum(1) - w[f[:, 2]] + wa)
+    a = xy[faces[:, 0]]
+    b = xy[faces[:, 1]] - a
+    c = xy[faces[:, 2]] - a
+    wa = w[faces[:, 0]]
+    rb = 0.5 * ((b * b).sum(1) - w[faces[:, 1]] + wa)
+    rc = 0.5 * ((c * c).sum(1) - w[faces[:, 2]] + wa)
     det = b[:, 0] * c[:, 1] - b[:, 1] * c[:, 0]
     local = np.column_stack((rb * c[:, 1] - rc * b[:, 1], b[:, 0] * rc - c[:, 0] * rb)) / det[:, None]
     centres = a + local
     rho2 = (local * local).sum(1) - wa  # squared radius of the orthogonal (power) circle
-    lo = np.asarray(box.lo) - margin
-    hi = np.asarray(box.hi) + margin
     depth = np.minimum(centres - lo, hi - centres).min(axis=1)
-    # Every left-out point lies outside [lo, hi]: its power distance from the centre is at
-    # least depth² − r_max², which must not undercut rho² (else that face may be wrong).
-    safe = (depth > 0) & (depth * depth - r_max * r_max >= np.maximum(rho2, 0.0) * (1 + 1e-9) + 1e-12 * margin**2)
-    if not safe.all():
-        return None
-    # Edges: the edge opposite corner k of face t joins its other two corners.
-    slot = np.empty(faces.shape[0], np.int64)
-    slot.fill(-1)
-    slot[relevant] = np.arange(relevant.size)
-    t = np.repeat(np.arange(relevant.size), 3)
-    u = f[:, (1, 2, 0)].ravel()
-    v = f[:, (2, 0, 1)].ravel()
-    other = neighbours[relevant].ravel()
-    touches = (u < n) | (v < n)
-    if np.any(touches & (other < 0)):
-        return None  # an original disk on the hull of the imaged set: its cell is unbounded
-    other_slot = np.where(other >= 0, slot[np.maximum(other, 0)], -1)
-    once = touches & (other_slot > t)  # each edge once, from the face with the lower slot
-    u, v, t1, t2 = u[once], v[once], t[once], other_slot[once]
-    seg = centres[t1] - centres[t2]
+    # A left-out point lies outside [lo, hi]: its power distance from the centre is at least
+    # depth² − r_max², which must not undercut rho² (else that face may be wrong).
+    scale = float(np.max(hi - lo)) ** 2
+    safe = (depth > 0) & (depth * depth - r_max * r_max >= np.maximum(rho2, 0.0) * (1 + 1e-9) + 1e-14 * scale)
+    if not safe.all() or (edges[:, 2:] < 0).any():
+        return None  # a face may be wrong, or a point lies on the hull of the set
+    u, v = edges[:, 0], edges[:, 1]
+    seg = centres[edges[:, 2]] - centres[edges[:, 3]]
     length = np.hypot(seg[:, 0], seg[:, 1])
     d = xy[v] - xy[u]
     dist = np.hypot(d[:, 0], d[:, 1])
     h_u = (dist * dist + w[u] - w[v]) / (2.0 * dist)  # signed distance u -> power line
-    contrib_u = 0.5 * length * h_u
-    contrib_v = 0.5 * length * (dist - h_u)
-    areas = np.bincount(u[u < n], contrib_u[u < n], minlength=n)[:n]
-    areas += np.bincount(v[v < n], contrib_v[v < n], minlength=n)[:n]
-    corner_face, corner_k = np.nonzero(f < n)
-    corners = np.column_stack((corner_face, f[corner_face, corner_k]))
+    areas = np.bincount(u[u < n], (0.5 * length * h_u)[u < n], minlength=n)[:n]
+    areas += np.bincount(v[v < n], (0.5 * length * (dist - h_u))[v < n], minlength=n)[:n]
+    corner_face, corner_k = np.nonzero(faces < n)
+    corners = np.column_stack((corner_face, faces[corner_face, corner_k]))
     return areas, (u, v, length), centres, corners
 
 
-def _neighbour_pairs(u, v, length, src, is_mirror, n, min_length):
-    """Unique (i < j) pairs of original disks whose cells share edges longer than min_length.
+def _neighbour_pairs(i, j, i_primary, j_primary, to_mirror, length, n, min_length):
+    """Unique (i < j) pairs of disks whose cells share edges longer than min_length.
 
-    An edge across a periodic boundary appears twice (original i with an image of j, and an
-    image of i with original j); only the copy whose original endpoint has the smaller index
-    is kept. Edges to mirror images are walls, not neighbours.
+    `i`, `j` are the disks (original indices) at the two ends of each edge, `*_primary` whether
+    that end is the disk itself in the strip that produced the edge (else an image or a disk
+    of another strip). An edge seen from both of its disks' strips (across a periodic
+    boundary or a strip cut) is kept once, from the disk with the smaller index. Edges to
+    mirror images are walls, not neighbours.
     """
-    keep = (length > min_length) & ~is_mirror[u] & ~is_mirror[v]
-    u, v, length = u[keep], v[keep], length[keep]
-    i, j = src[u], src[v]
-    both = (u < n) & (v < n)
-    orig_end = np.where(u < n, i, j)
-    image_end = np.where(u < n, j, i)
-    keep = (i != j) & (both | (orig_end < image_end))
+    keep = (length > min_length) & ~to_mirror
+    i, j, i_primary, j_primary, length = i[keep], j[keep], i_primary[keep], j_primary[keep], length[keep]
+    own_end = np.where(i_primary, i, j)
+    far_end = np.where(i_primary, j, i)
+    keep = (i != j) & ((i_primary & j_primary) | (own_end < far_end))
     i, j, length = i[keep], j[keep], length[keep]
-    lo, hi = np.minimum(i, j), np.maximum(i, j)
-    key = lo * n + hi
+    key = np.minimum(i, j) * n + np.maximum(i, j)
     uniq, inverse = np.unique(key, return_inverse=True)
     total = np.bincount(inverse, length, minlength=uniq.size)
     pairs = np.column_stack((uniq // n, uniq % n)).astype(np.int64)

@@ -28,9 +28,10 @@ def shoelace(poly: np.ndarray) -> float:
     return 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
 
 
-def test_hexagonal_lattice_of_touching_disks():
+@pytest.mark.parametrize("workers", [1, 3])
+def test_hexagonal_lattice_of_touching_disks(workers):
     pos, rad, box = hex_lattice(8, 6)
-    t = laguerre(pos, rad, box)
+    t = laguerre(pos, rad, box, workers=workers)
     np.testing.assert_allclose(np.pi * rad**2 / t.areas, np.pi / math.sqrt(12), rtol=1e-12)
     assert np.all(t.neighbour_counts == 6)
     np.testing.assert_allclose(t.gaps, 0.0, atol=1e-12)
@@ -48,9 +49,10 @@ def test_square_lattice_periodic_has_four_neighbours_not_eight(n):
         np.testing.assert_allclose(t.gaps, 1.0 - 2 * 0.3, rtol=1e-12)
 
 
-def test_square_lattice_bounded_walls():
+@pytest.mark.parametrize("workers", [1, 2])
+def test_square_lattice_bounded_walls(workers):
     pos, rad, box = square_lattice(5, periodic=False)
-    t = laguerre(pos, rad, box)
+    t = laguerre(pos, rad, box, workers=workers)
     np.testing.assert_allclose(t.areas, 1.0, rtol=1e-12)
     x, y = pos[:, 0], pos[:, 1]
     on_x = (x == 0.5) | (x == 4.5)
@@ -113,25 +115,27 @@ def brute_force_areas(pos, rad, box, samples, rng):
     return p * box.area, np.sqrt(p * (1 - p) / total) * box.area
 
 
+@pytest.mark.parametrize("workers", [1, 3])
 @pytest.mark.parametrize("periodic", [(True, True), (False, False), (True, False)])
-def test_polydisperse_overlapping_against_brute_force_sampling(periodic, rng):
+def test_polydisperse_overlapping_against_brute_force_sampling(periodic, workers, rng):
     n = 25
     box = Box((0.0, -1.0), (2.0, 0.5), periodic)
     pos = np.asarray(box.lo) + box.lengths * (0.02 + 0.96 * rng.random((n, 2)))
     rad = 0.05 + 0.25 * rng.random(n)  # heavily overlapping: some cells are empty
-    t = laguerre(pos, rad, box)
+    t = laguerre(pos, rad, box, workers=workers)
     est, err = brute_force_areas(pos, rad, box, 400_000, rng)
     assert np.all(np.abs(t.areas - est) <= 5 * err + 1e-3 * box.area / n * 0.01)
     assert np.all(est[t.empty] == 0)
     assert abs(t.areas.sum() / box.area - 1) < 1e-12
 
 
-def test_area_conservation_with_empty_cells(rng):
+@pytest.mark.parametrize("workers", [1, 2])
+def test_area_conservation_with_empty_cells(workers, rng):
     n = 3000
     box = Box.square(10.0)
     pos = 10 * rng.random((n, 2))
     rad = rng.choice([0.05, 0.3], n)  # 1.8 disks' worth of overlap each: many hidden cells
-    t = laguerre(pos, rad, box)
+    t = laguerre(pos, rad, box, workers=workers)
     assert t.empty.sum() > 50
     assert np.all(t.areas[t.empty] == 0)
     assert np.all(t.areas[~t.empty] > 0)
@@ -216,6 +220,7 @@ def test_results_are_read_only():
         ([0.5, 0.5, 0.2], [0.1], Box.square(1.0), r"positions must have shape \(N, 2\), got \(3,\)"),
         ([(0.5, 0.5, 0.0)], [0.1], Box.square(1.0), r"positions must have shape \(N, 2\), got \(1, 3\)"),
         (np.empty((0, 2)), [], Box.square(1.0), r"positions is empty"),
+        ([(0.5, 0.5), (0.2, 0.3), (0.5, 0.5), (0.5, 0.5)], [0.1, 0.1, 0.2, 0.1], Box.square(1.0), r"particles 0 and 3 are the same disk"),
         ([("a", "b")], [0.1], Box.square(1.0), r"must be numeric arrays"),
         ([(0.5, 0.5), (1.0, 0.2)], [0.1, 0.1], Box.square(1.0, False), r"particle 1 at x = 1.0 is on or outside"),
         ([(0.5, 0.5), (0.2, -0.3)], [0.1, 0.1], Box.square(1.0, False), r"particle 1 at y = -0.3 is on or outside"),
@@ -226,6 +231,13 @@ def test_results_are_read_only():
 def test_bad_input_names_what_was_given_and_expected(positions, radii, box, match):
     with pytest.raises(InputError, match=match):
         laguerre(positions, radii, box)
+
+
+def test_bad_options():
+    with pytest.raises(InputError, match=r"workers must be an integer in \[1, 64\], got 0"):
+        laguerre([(0.5, 0.5)], [0.1], Box.square(1.0), workers=0)
+    with pytest.raises(InputError, match=r"edge_tol must be a finite number >= 0, got -1"):
+        laguerre([(0.5, 0.5)], [0.1], Box.square(1.0), edge_tol=-1)
 
 
 def test_bad_boxes():
@@ -242,15 +254,16 @@ def test_bad_boxes():
     seed=st.integers(0, 2**32 - 1),
     n=st.integers(1, 60),
     shift=st.tuples(st.floats(-5, 5), st.floats(-5, 5)),
+    workers=st.integers(1, 3),
 )
-def test_periodic_translation_and_permutation_invariance(seed, n, shift):
+def test_periodic_translation_and_permutation_invariance(seed, n, shift, workers):
     rng = np.random.default_rng(seed)
     box = Box((0.0, 0.0), (1.3, 0.9))
     pos = box.lengths * rng.random((n, 2))
     rad = 0.02 + 0.15 * rng.random(n)
     ref = laguerre(pos, rad, box)
     assert abs(ref.areas.sum() / box.area - 1) < 1e-12
-    moved = laguerre(pos + np.asarray(shift), rad, box)
+    moved = laguerre(pos + np.asarray(shift), rad, box, workers=workers)
     np.testing.assert_allclose(moved.areas, ref.areas, rtol=1e-7, atol=1e-12)
     perm = rng.permutation(n)
     permuted = laguerre(pos[perm], rad[perm], box)
