@@ -1,0 +1,37 @@
+#!/bin/bash
+#PBS -N ls_sweep
+#PBS -J 0-3
+#PBS -j oe
+#PBS -o /scratch/alice/results/ls_sweep/logs/ls_sweep_pbs_^array_index^.out
+#PBS -q compute
+#PBS -A proj-42
+#PBS -l walltime=36:00:00
+#PBS -l select=1:ncpus=4:mpiprocs=4:mem=1536mb
+# Written by granopack for the campaign in /scratch/alice/results/ls_sweep:
+# 10 point(s), 3 per array task, 4 array task(s) (0-3).
+# Array task INDEX runs points [INDEX*3, min((INDEX+1)*3, 10)).
+
+set -eo pipefail
+task_index="${PBS_ARRAY_INDEX:-0}"
+
+# Live log, named like SLURM's: <job name>_<job id>_<array index>.log
+jobid=${PBS_JOBID%%.*}
+jobid=${jobid%%\[*}
+exec >/scratch/alice/results/ls_sweep/logs/ls_sweep_"${jobid}_${task_index}.log" 2>&1
+
+# [executor] modules
+module load gcc/12.2.0
+module load openmpi/4.1.5
+module load lammps/2Aug2023
+
+# [executor] setup lines, verbatim
+export OMP_NUM_THREADS=1
+source "$HOME/venvs/gp/env.sh"
+
+# MPI ranks per task: the task prefixes the engine command with $GRANOPACK_LAUNCHER (empty for 1).
+export GRANOPACK_NTASKS=4
+export GRANOPACK_LAUNCHER='mpirun -n 4'
+cd /scratch/alice/results/ls_sweep
+status=0
+/home/alice/granopack/.venv/bin/python -m granopack campaign-task /scratch/alice/results/ls_sweep "$task_index" --points-per-task 3 || status=$?
+exit "$status"

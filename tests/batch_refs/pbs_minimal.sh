@@ -1,0 +1,25 @@
+#!/bin/bash
+#PBS -N ls_sweep
+#PBS -J 0-3
+#PBS -j oe
+#PBS -o /scratch/alice/results/ls_sweep/logs/ls_sweep_pbs_^array_index^.out
+#PBS -l select=1:ncpus=1:mpiprocs=1
+# Written by granopack for the campaign in /scratch/alice/results/ls_sweep:
+# 4 point(s), 1 per array task, 4 array task(s) (0-3).
+# Array task INDEX runs points [INDEX*1, min((INDEX+1)*1, 4)).
+
+set -eo pipefail
+task_index="${PBS_ARRAY_INDEX:-0}"
+
+# Live log, named like SLURM's: <job name>_<job id>_<array index>.log
+jobid=${PBS_JOBID%%.*}
+jobid=${jobid%%\[*}
+exec >/scratch/alice/results/ls_sweep/logs/ls_sweep_"${jobid}_${task_index}.log" 2>&1
+
+# MPI ranks per task: the task prefixes the engine command with $GRANOPACK_LAUNCHER (empty for 1).
+export GRANOPACK_NTASKS=1
+export GRANOPACK_LAUNCHER=''
+cd /scratch/alice/results/ls_sweep
+status=0
+/home/alice/granopack/.venv/bin/python -m granopack campaign-task /scratch/alice/results/ls_sweep "$task_index" --points-per-task 1 || status=$?
+exit "$status"

@@ -1,0 +1,32 @@
+#!/bin/bash
+#SBATCH --job-name=ls_sweep
+#SBATCH --array=0-3
+#SBATCH --output=/scratch/alice/results/ls_sweep/logs/ls_sweep_%A_%a.log
+#SBATCH --partition=compute
+#SBATCH --account=proj-42
+#SBATCH --time=36:00:00
+#SBATCH --mem=1536M
+#SBATCH --ntasks=4
+# Written by granopack for the campaign in /scratch/alice/results/ls_sweep:
+# 10 point(s), 3 per array task, 4 array task(s) (0-3).
+# Array task INDEX runs points [INDEX*3, min((INDEX+1)*3, 10)).
+
+set -eo pipefail
+task_index="${SLURM_ARRAY_TASK_ID:?not a SLURM array task}"
+
+# [executor] modules
+module load gcc/12.2.0
+module load openmpi/4.1.5
+module load lammps/2Aug2023
+
+# [executor] setup lines, verbatim
+export OMP_NUM_THREADS=1
+source "$HOME/venvs/gp/env.sh"
+
+# MPI ranks per task: the task prefixes the engine command with $GRANOPACK_LAUNCHER (empty for 1).
+export GRANOPACK_NTASKS=4
+export GRANOPACK_LAUNCHER='srun -n 4'
+cd /scratch/alice/results/ls_sweep
+status=0
+/home/alice/granopack/.venv/bin/python -m granopack campaign-task /scratch/alice/results/ls_sweep "$task_index" --points-per-task 3 || status=$?
+exit "$status"
