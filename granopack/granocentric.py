@@ -237,17 +237,20 @@ class Empirical(_Gaps):
         Measured edge-to-edge gaps, >= 0, finite, in the length unit of the radii.
     cut : float, optional
         Keep only gaps ``s < cut`` (the paper's P^exp,cut with ``cut = r_S``).
+    negative : {"error", "clip", "drop"}
+        What to do with negative gaps (overlapping disks, measurement noise): refuse them
+        (default), set them to 0 (contacts), or leave them out.
 
     Raises
     ------
     InputError
-        Empty samples (before or after the cut), non-finite or negative gaps (overlapping disks
-        have negative gaps: drop or clip them first, deliberately), a bad cut.
+        Empty samples (before or after the cut), non-finite gaps, negative gaps with
+        ``negative="error"``, a bad cut.
     """
 
-    __slots__ = ("samples", "cut")
+    __slots__ = ("samples", "cut", "n_negative")
 
-    def __init__(self, samples, cut: float | None = None):
+    def __init__(self, samples, cut: float | None = None, *, negative: str = "error"):
         try:
             s = np.asarray(samples, dtype=float)
         except (TypeError, ValueError):
@@ -258,11 +261,17 @@ class Empirical(_Gaps):
         bad = ~np.isfinite(s)
         if bad.any():
             raise InputError(f"Empirical gaps must be finite: {int(bad.sum())} of {s.size} are NaN or infinite")
+        negative = _choice("negative", negative, ("error", "clip", "drop"))
         neg = s < 0
-        if neg.any():
-            raise InputError(
-                f"Empirical gaps must be >= 0: {int(neg.sum())} of {s.size} are negative "
-                f"(min {s.min():.6g}; overlapping disks?)")
+        self.n_negative = int(neg.sum())
+        if self.n_negative:
+            if negative == "error":
+                raise InputError(
+                    f"Empirical gaps must be >= 0: {self.n_negative} of {s.size} are negative "
+                    f"(min {s.min():.6g}; overlapping disks?); clip or drop them deliberately")
+            s = np.maximum(s, 0.0) if negative == "clip" else s[~neg]
+            if s.size == 0:
+                raise InputError(f"Empirical gaps: all {neg.size} gaps are negative, none left after dropping")
         if cut is not None:
             cut = _nonneg("Empirical cut", cut, allow_zero=False)
             kept = s[s < cut]

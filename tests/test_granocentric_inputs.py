@@ -72,3 +72,14 @@ def test_bad_sweeps():
         sweep("delta", [])
     with pytest.raises(InputError, match=r"Delta gap value must be a finite number >= 0, got -1.0"):
         sweep("delta", [1.0, -1.0], samples=10)
+
+
+def test_negative_empirical_gaps_clip_or_drop_on_request():
+    e = Empirical([-0.5, 2.0, 3.0], negative="clip")
+    assert e.samples.tolist() == [0.0, 2.0, 3.0] and e.n_negative == 1
+    d = Empirical([-0.5, 2.0, 3.0], negative="drop")
+    assert d.samples.tolist() == [2.0, 3.0] and d.mean == 2.5
+    with pytest.raises(InputError, match=r"all 2 gaps are negative"):
+        Empirical([-1.0, -2.0], negative="drop")
+    with pytest.raises(InputError, match=r"negative='zero' is not a valid option. Please choose one of 'error', 'clip', 'drop'"):
+        Empirical([1.0], negative="zero")

@@ -52,14 +52,17 @@ def add_parser(sub) -> None:
                    "rescale to 2 pi, none")
     p.add_argument("--construction", choices=CONSTRUCTIONS, default="half",
                    help="cell boundary at the half gap (default) or the radical (Voronoi-like) distance")
+    p.add_argument("--negative-gaps", choices=("error", "clip", "drop"), default="error",
+                   help="negative measured gaps (overlaps) in empirical:FILE: refuse (default), "
+                   "clip to 0 or drop")
     p.add_argument("--jobs", type=number(int, 1, 256), default=1, help="worker processes (default 1)")
     p.add_argument("--plot", metavar="DIR", help="write PNGs: P(phi) for --gaps; sigma^2(phi) and n(phi) for --sweep")
     add_json_flag(p)
     p.set_defaults(run=run)
 
 
-def parse_gaps(spec: str):
-    """A gap distribution from a ``--gaps`` spec (see `GAPS_HELP`)."""
+def parse_gaps(spec: str, negative: str = "error"):
+    """A gap distribution from a ``--gaps`` spec (see `GAPS_HELP`); `negative` as `Empirical`'s."""
     family, _, rest = spec.partition(":")
     if family == "empirical":
         path, cut = rest, False
@@ -70,7 +73,11 @@ def parse_gaps(spec: str):
         from ..store import read_gaps  # model -> store is downstream of the model itself
 
         gaps, r_small = read_gaps(path)
-        return Empirical(gaps, cut=r_small if cut else None)
+        try:
+            return Empirical(gaps, cut=r_small if cut else None, negative=negative)
+        except InputError as exc:
+            hint = " (see --negative-gaps)" if "negative" in str(exc) else ""
+            raise InputError(f"{path}: {exc}{hint}") from None
     valid = "delta:S, exponential:S, contact:PZ:S or empirical:FILE.h5[:cut]"
     if family not in ("delta", "exponential", "contact"):
         raise InputError(f"--gaps {spec!r}: unknown gap family {family!r}; expected {valid}")
@@ -102,7 +109,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _single(args, radii, weights, common) -> int:
-    gaps = parse_gaps(args.gaps)
+    gaps = parse_gaps(args.gaps, args.negative_gaps)
     res = simulate(gaps, radii, weights, **common)
     out = {**res.summary(), "gaps": repr(gaps), "redistribute": res.redistribute,
            "construction": res.construction, "radii": res.radii.tolist(), "weights": res.weights.tolist()}
