@@ -76,7 +76,8 @@ PAPER_WEIGHTS = (1.0, 2.0)
 REDISTRIBUTIONS = ("paper", "exact", "none")
 CONSTRUCTIONS = ("half", "radical")
 
-#: Samples per independent random stream; the output for a seed does not depend on `jobs`.
+#: Samples per independent random stream (fewer for cells with very many neighbours); the
+#: output for a seed does not depend on `jobs`.
 _CHUNK = 16384
 
 
@@ -586,16 +587,25 @@ def _species(rng: np.random.Generator, cdf: np.ndarray, size) -> np.ndarray:
     return np.searchsorted(cdf, u, side="right")
 
 
-def _block_size(radii, weights, gaps) -> int:
-    """B ≈ expected neighbours + 2: most samples finish in one block, few are extended."""
+def _expected_neighbours(radii, weights, gaps) -> float:
+    """2π / E[Θ], roughly the mean number of neighbours (from a pilot that is not the result)."""
     s = np.asarray(gaps._pilot() if hasattr(gaps, "_pilot") else gaps.sample(np.random.default_rng(0), 4096), float)
     s = s.ravel()
     rc = radii[:, None, None]
     rj = radii[None, :, None]
     theta = 2.0 * np.arcsin(rj / (rc + rj + s[None, None, :]))
     mean_theta = float(np.einsum("i,j,ijk->", weights, weights, theta) / s.size)
-    expected = THETA_C / max(mean_theta, 1e-12)
+    return THETA_C / max(mean_theta, 1e-12)
+
+
+def _block_size(expected: float) -> int:
+    """B ≈ expected neighbours + 2: most samples finish in one block, few are extended."""
     return int(min(max(math.ceil(expected) + 2, 4), 256))
+
+
+def _chunk_rows(expected: float) -> int:
+    """Samples per chunk: 16384, fewer when cells have very many neighbours (memory ~ rows × n)."""
+    return int(max(64, min(_CHUNK, (1 << 20) // (math.ceil(expected) + 2))))
 
 
 def _chunk(seed_seq, m, radii, cdf, gaps, block, redistribute, construction):
@@ -759,9 +769,11 @@ def simulate(
     redistribute = _choice("redistribute", redistribute, REDISTRIBUTIONS)
     construction = _choice("construction", construction, CONSTRUCTIONS)
     jobs = _count("jobs", jobs, 1)
-    block = _block_size(r, w, gaps) if block is None else _count("block", block, 1)
+    expected = _expected_neighbours(r, w, gaps)
+    block = _block_size(expected) if block is None else _count("block", block, 1)
+    rows = _chunk_rows(expected)
     cdf = np.cumsum(w)[:-1]
-    sizes = [_CHUNK] * (samples // _CHUNK) + ([samples % _CHUNK] if samples % _CHUNK else [])
+    sizes = [rows] * (samples // rows) + ([samples % rows] if samples % rows else [])
     seq = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
     tasks = [(child, m, r, cdf, gaps, block, redistribute, construction)
              for child, m in zip(seq.spawn(len(sizes)), sizes)]
