@@ -1,0 +1,394 @@
+"""The analysis store: pooled statistics in one HDF5 file (schema in ``docs/hdf5.md``).
+
+:func:`write_analysis` writes atomically — into a temporary file in the same folder, flushed
+and fsync'ed, then renamed over the target — and sets the root attribute ``complete`` last, so
+a crash at any moment leaves either no file, the previous file, or a stray ``.*.tmp`` file, and
+never a file that :func:`read_analysis` accepts. Readers refuse files without ``complete``.
+"""
+from __future__ import annotations
+
+import datetime as _dt
+import hashlib
+import json
+import math
+import os
+import tempfile
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import __version__
+from .box import Box
+from .errors import InputError
+from .stats import SUMMARY_KEYS, FrameInfo, PooledStats
+
+__all__ = ["FORMAT", "SCHEMA_VERSION", "Analysis", "Run", "write_analysis", "read_analysis", "read_gaps",
+           "sha256_file"]
+
+#: Value of the root attribute ``format``.
+FORMAT = "granopack-analysis"
+#: Schema version written (readers accept this one and older).
+SCHEMA_VERSION = 1
+
+UNKNOWN_UNIT = "unknown"
+
+_PARTICLE_SETS = (
+    # name in file, PooledStats attribute, unit kind, description
+    ("phi", "phi", "1", "local area fraction pi r^2 / V (V the Laguerre cell area)"),
+    ("id", "phi_ids", "1", "particle id"),
+    ("type", "phi_types", "1", "species (atom type)"),
+    ("radius", "phi_radii", "length", "disk radius"),
+    ("neighbours", "neighbours", "1", "number of Laguerre neighbours"),
+    ("psi6", "psi6", "1", "hexatic order (1/n) sum_j exp(6 i theta_ij)"),
+)
+_PAIR_SETS = (
+    ("gap", "gaps", "length", "edge-to-edge gap: centre distance - r_i - r_j (minimum image)"),
+    ("id", "gap_ids", "1", "ids of the two particles, ascending"),
+    ("type", "gap_types", "1", "species of the two particles, in the order of the ids"),
+)
+
+
+@dataclass(frozen=True)
+class Run:
+    """One input file of an analysis.
+
+    Attributes
+    ----------
+    file : str
+        The path as it was given.
+    sha256 : str or None
+        SHA-256 of the file's bytes when it was analysed (None if it could not be read).
+    size : int or None
+        Its size in bytes.
+    format : str or None
+        ``'lammps'``, ``'yade'`` or ``'plain'``.
+    """
+
+    file: str
+    sha256: str | None
+    size: int | None
+    format: str | None
+
+
+@dataclass(frozen=True, eq=False)
+class Analysis:
+    """An analysis file read back.
+
+    Attributes
+    ----------
+    pooled : PooledStats
+        Every sample of every run, runs in file order.
+    runs : tuple of Run
+    parameters : dict
+        The analysis parameters as written (JSON-compatible).
+    granopack_version : str
+        The version that wrote the file.
+    created : str
+        UTC time of writing, ISO 8601.
+    summary : dict
+        The summary attributes as written (the keys of ``SUMMARY_KEYS`` plus ``r_small``).
+    """
+
+    pooled: PooledStats
+    runs: tuple
+    parameters: dict = field(default_factory=dict)
+    granopack_version: str = ""
+    created: str = ""
+    summary: dict = field(default_factory=dict)
+
+
+def sha256_file(path) -> str:
+    """Hex SHA-256 of a file's bytes."""
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for chunk in iter(lambda: fh.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def write_analysis(path, pooled: PooledStats, *, parameters: dict | None = None,
+                   hashes: dict | None = None) -> None:
+    """Write pooled statistics to an HDF5 analysis file, atomically.
+
+    Parameters
+    ----------
+    path : str or path-like
+        Output file; its folder must exist. An existing file is replaced only once the new
+        one is complete.
+    pooled : PooledStats
+    parameters : dict, optional
+        Analysis parameters to record (must be JSON-serialisable), e.g. the region and the
+        frame selection.
+    hashes : dict, optional
+        ``{source file: sha256}`` computed before the analysis (a file that changes during
+        the analysis would otherwise be hashed as it is at the end); missing ones are computed
+        now.
+
+    Raises
+    ------
+    InputError
+        If the folder does not exist, `path` is a folder, or it cannot be written.
+    """
+    import h5py
+
+    if not isinstance(pooled, PooledStats):
+        raise InputError(f"write_analysis() takes a PooledStats, got {type(pooled).__name__}")
+    target = os.path.abspath(os.fspath(path))
+    folder = os.path.dirname(target)
+    if os.path.isdir(target):
+        raise InputError(f"{os.fspath(path)} is a directory; expected an output file name like out.h5")
+    if not os.path.isdir(folder):
+        raise InputError(f"cannot write {os.fspath(path)}: folder {folder} does not exist")
+    try:
+        params_json = json.dumps(parameters or {}, sort_keys=True)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"analysis parameters are not JSON-serialisable: {exc}") from None
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{os.path.basename(target)}.", suffix=".tmp", dir=folder)
+    except OSError as exc:
+        raise InputError(f"cannot write in {folder}: {exc.strerror or exc}") from None
+    os.close(fd)
+    try:
+        with h5py.File(tmp, "w") as h5:
+            _write(h5, pooled, params_json, hashes or {})
+            h5.flush()
+            h5.attrs["complete"] = True  # last: a reader accepts nothing without it
+        with open(tmp, "rb+") as fh:
+            os.fsync(fh.fileno())
+        os.replace(tmp, target)
+        tmp = None
+        dir_fd = os.open(folder, os.O_RDONLY)
+        try:
+            os.fsync(dir_fd)
+        finally:
+            os.close(dir_fd)
+    except OSError as exc:
+        raise InputError(f"cannot write {os.fspath(path)}: {exc.strerror or exc}") from None
+    finally:
+        if tmp is not None and os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def _unit(kind: str, length_unit: str | None) -> str:
+    return "1" if kind == "1" else (length_unit or UNKNOWN_UNIT)
+
+
+def _runs(pooled: PooledStats) -> list[list[int]]:
+    """Frames grouped into runs: consecutive frames of the same source file."""
+    runs: list[list[int]] = []
+    last = object()
+    for k, f in enumerate(pooled.frames):
+        key = f.source.get("file")
+        if not runs or key != last:
+            runs.append([])
+        runs[-1].append(k)
+        last = key
+    return runs
+
+
+def _write(h5, pooled: PooledStats, params_json: str, hashes: dict) -> None:
+    h5.attrs["format"] = FORMAT
+    h5.attrs["schema_version"] = SCHEMA_VERSION
+    h5.attrs["granopack_version"] = __version__
+    h5.attrs["created"] = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+    h5.attrs["parameters"] = params_json
+    unit = pooled.length_unit
+    summary = h5.create_group("summary")
+    for key, value in pooled.summary().items():
+        summary.attrs[key] = value
+    summary.attrs["r_small"] = pooled.r_small
+    summary.attrs["length_unit"] = unit or UNKNOWN_UNIT
+    runs = h5.create_group("runs")
+    for r, members in enumerate(_runs(pooled)):
+        first, last = pooled.frames[members[0]], pooled.frames[members[-1]]
+        k0, k1 = first.particles[0], last.particles[1]
+        p0, p1 = first.pairs[0], last.pairs[1]
+        g = runs.create_group(f"{r:04d}")
+        src = first.source
+        name = src.get("file")
+        g.attrs["source_file"] = "" if name is None else str(name)
+        digest, size = hashes.get(name), None
+        if name is not None and os.path.isfile(name):
+            size = os.path.getsize(name)
+            if digest is None:
+                digest = sha256_file(name)
+        g.attrs["source_sha256"] = digest or ""
+        g.attrs["source_bytes"] = -1 if size is None else size
+        g.attrs["source_format"] = src.get("format") or ""
+        g.attrs["length_unit"] = src.get("length_unit") or UNKNOWN_UNIT
+        g.attrs["n_frames"] = len(members)
+        for group, sets, a, b in (("particles", _PARTICLE_SETS, k0, k1), ("pairs", _PAIR_SETS, p0, p1)):
+            sub = g.create_group(group)
+            for fname, attr, kind, desc in sets:
+                ds = sub.create_dataset(fname, data=getattr(pooled, attr)[a:b])
+                ds.attrs["unit"] = _unit(kind, src.get("length_unit"))
+                ds.attrs["description"] = desc
+        frames = g.create_group("frames")
+        for k in members:
+            f = pooled.frames[k]
+            fg = frames.create_group(f"{k - members[0]:06d}")
+            fg.attrs["frame"] = -1 if f.source.get("frame") is None else int(f.source["frame"])
+            fg.attrs["timestep"] = -1 if f.timestep is None else int(f.timestep)
+            fg.attrs["has_timestep"] = f.timestep is not None
+            fg.attrs["line"] = int(f.source.get("line") or 0)
+            fg.attrs["n_atoms"] = f.n_atoms
+            fg.attrs["n_empty"] = f.n_empty
+            fg.attrs["r_small"] = f.r_small
+            fg.attrs["box_lo"] = np.asarray(f.box.lo)
+            fg.attrs["box_hi"] = np.asarray(f.box.hi)
+            fg.attrs["box_periodic"] = np.asarray(f.box.periodic)
+            fg.attrs["particles"] = np.array(f.particles, np.int64) - k0
+            fg.attrs["pairs"] = np.array(f.pairs, np.int64) - p0
+
+
+def _open(path):
+    import h5py
+
+    name = os.fspath(path)
+    if not os.path.exists(name):
+        raise InputError(f"{name}: no such file")
+    if os.path.isdir(name):
+        raise InputError(f"{name} is a directory; expected a granopack analysis file (.h5)")
+    try:
+        h5 = h5py.File(name, "r")
+    except OSError as exc:
+        raise InputError(f"{name} is not a readable HDF5 file ({exc}); expected a granopack analysis file written by 'granopack analyze -o'") from None
+    try:
+        fmt = h5.attrs.get("format")
+        if isinstance(fmt, bytes):
+            fmt = fmt.decode()
+        if fmt != FORMAT:
+            raise InputError(f"{name} is an HDF5 file but not a granopack analysis file (format attribute {fmt!r}; expected {FORMAT!r})")
+        version = int(h5.attrs.get("schema_version", 0))
+        if not 1 <= version <= SCHEMA_VERSION:
+            raise InputError(f"{name} has schema version {version}; this granopack reads versions 1 to {SCHEMA_VERSION}")
+        if not bool(h5.attrs.get("complete", False)):
+            raise InputError(f"{name} is incomplete (its writer did not finish); expected a complete granopack analysis file")
+    except Exception:
+        h5.close()
+        raise
+    return h5
+
+
+def _str(value) -> str:
+    return value.decode() if isinstance(value, bytes) else str(value)
+
+
+def read_analysis(path) -> Analysis:
+    """Read a complete analysis file written by :func:`write_analysis` / ``granopack analyze -o``.
+
+    Returns
+    -------
+    Analysis
+
+    Raises
+    ------
+    InputError
+        For a missing, non-HDF5, foreign, incomplete or damaged file.
+    """
+    name = os.fspath(path)
+    with _open(path) as h5:
+        try:
+            arrays = {attr: [] for _, attr, _, _ in _PARTICLE_SETS + _PAIR_SETS}
+            infos, runs = [], []
+            k_off = p_off = 0
+            for rname in sorted(h5["runs"]):
+                g = h5["runs"][rname]
+                src_file = _str(g.attrs["source_file"]) or None
+                unit = _str(g.attrs["length_unit"])
+                unit = None if unit == UNKNOWN_UNIT else unit
+                fmt = _str(g.attrs["source_format"]) or None
+                runs.append(Run(file=src_file or "", sha256=_str(g.attrs["source_sha256"]) or None,
+                                size=None if int(g.attrs["source_bytes"]) < 0 else int(g.attrs["source_bytes"]),
+                                format=fmt))
+                for group, sets in (("particles", _PARTICLE_SETS), ("pairs", _PAIR_SETS)):
+                    for fname, attr, _, _ in sets:
+                        arrays[attr].append(g[group][fname][()])
+                for fname in sorted(g["frames"]):
+                    a = g["frames"][fname].attrs
+                    source = {"file": src_file, "frame": None if int(a["frame"]) < 0 else int(a["frame"]),
+                              "length_unit": unit, "format": fmt, "line": int(a["line"]) or None}
+                    ts = int(a["timestep"]) if bool(a["has_timestep"]) else None
+                    source["timestep"] = ts
+                    box = Box(tuple(a["box_lo"].tolist()), tuple(a["box_hi"].tolist()),
+                              tuple(bool(v) for v in a["box_periodic"]))
+                    pk, pp = a["particles"], a["pairs"]
+                    infos.append(FrameInfo(source=source, timestep=ts, box=box, n_atoms=int(a["n_atoms"]),
+                                           n_empty=int(a["n_empty"]), r_small=float(a["r_small"]),
+                                           particles=(int(pk[0]) + k_off, int(pk[1]) + k_off),
+                                           pairs=(int(pp[0]) + p_off, int(pp[1]) + p_off)))
+                k_off += g["particles"]["phi"].shape[0]
+                p_off += g["pairs"]["gap"].shape[0]
+            summary = {k: _scalar(v) for k, v in h5["summary"].attrs.items()}
+            unit = _str(summary.get("length_unit", UNKNOWN_UNIT))
+            parameters = json.loads(_str(h5.attrs.get("parameters", "{}")))
+            version, created = _str(h5.attrs.get("granopack_version", "")), _str(h5.attrs.get("created", ""))
+        except (KeyError, ValueError, TypeError, OSError) as exc:
+            raise InputError(f"{name} is damaged: {exc}; expected the layout of docs/hdf5.md") from None
+    if not infos:
+        raise InputError(f"{name} holds no frames")
+
+    def cat(attr, width=None):
+        parts = arrays[attr]
+        out = np.concatenate(parts) if parts else np.empty((0,) if width is None else (0, width))
+        out = np.ascontiguousarray(out)
+        out.flags.writeable = False
+        return out
+
+    pooled = PooledStats(
+        phi=cat("phi"), phi_ids=cat("phi_ids"), phi_types=cat("phi_types"), phi_radii=cat("phi_radii"),
+        neighbours=cat("neighbours"), psi6=cat("psi6"), gaps=cat("gaps"), gap_ids=cat("gap_ids", 2),
+        gap_types=cat("gap_types", 2), frames=tuple(infos), length_unit=None if unit == UNKNOWN_UNIT else unit,
+    )
+    return Analysis(pooled=pooled, runs=tuple(runs), parameters=parameters, granopack_version=version,
+                    created=created, summary=summary)
+
+
+def _scalar(value):
+    if isinstance(value, bytes):
+        return value.decode()
+    if hasattr(value, "item"):
+        return value.item()
+    return value
+
+
+def read_gaps(path) -> tuple[np.ndarray, float]:
+    """The pooled gaps and r_S of an analysis file (for ``granopack model --gaps empirical:``).
+
+    Parameters
+    ----------
+    path : str or path-like
+        A complete file written by ``granopack analyze -o``.
+
+    Returns
+    -------
+    gaps : (M,) float64
+        Every counted edge-to-edge gap s of every frame of every run, in the length unit of
+        the data (``/summary`` attribute ``length_unit``).
+    r_small : float
+        r_S, the smallest radius of all particles analysed, same unit.
+
+    Raises
+    ------
+    InputError
+        If the file is missing, not HDF5, not a granopack analysis file, incomplete or damaged.
+    """
+    name = os.fspath(path)
+    with _open(path) as h5:
+        try:
+            parts = [h5["runs"][r]["pairs"]["gap"][()] for r in sorted(h5["runs"])]
+            r_small = float(h5["summary"].attrs["r_small"])
+        except (KeyError, ValueError, TypeError, OSError) as exc:
+            raise InputError(f"{name} is damaged: {exc}; expected the layout of docs/hdf5.md") from None
+    gaps = np.concatenate(parts).astype(np.float64) if parts else np.empty(0)
+    if gaps.size == 0:
+        raise InputError(f"{name} holds no gap samples")
+    if not (math.isfinite(r_small) and r_small > 0):
+        raise InputError(f"{name} has r_small = {r_small!r}; expected a radius > 0")
+    return gaps, r_small
+
+
+def summary_of(path) -> dict:
+    """The ``/summary`` attributes of an analysis file (the analyze ``--json`` keys + r_small)."""
+    with _open(path) as h5:
+        return {k: _scalar(h5["summary"].attrs[k]) for k in SUMMARY_KEYS + ("r_small", "length_unit")}

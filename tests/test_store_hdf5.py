@@ -1,0 +1,174 @@
+"""The HDF5 analysis store: round trips, provenance, schema, and atomic writes."""
+import hashlib
+import math
+import os
+import subprocess
+import sys
+import textwrap
+
+import h5py
+import numpy as np
+import pytest
+
+from datafiles import SQUARE4
+from factories import hexagonal_lattice, square_lattice
+from granopack import InputError, __version__
+from granopack.io import Packing, read_lammps_dump
+from granopack.stats import analyze, measure, pool
+from granopack.store import FORMAT, read_analysis, read_gaps, summary_of, write_analysis
+
+
+def lattice_frames():
+    """Two runs (source files) of lattices: exact φ and gaps known."""
+    frames = []
+    for k, gap in enumerate((0.2, 0.4)):
+        pos, rad, box = hexagonal_lattice(4, 4, radius=1.0, gap=gap)
+        frames.append(measure(Packing(pos, rad, np.ones(16, int), np.arange(16), box, timestep=10 * k,
+                                      source={"file": "a.dump", "frame": k, "length_unit": "mm", "format": "lammps"})))
+    pos, rad, box = square_lattice(3, 3, radius=0.5, gap=1.0)
+    frames.append(measure(Packing(pos, rad, np.full(9, 2), np.arange(9), box, timestep=None,
+                                  source={"file": "b.txt", "frame": 0, "length_unit": "mm", "format": "plain"})))
+    return pool(frames)
+
+
+def test_round_trip_keeps_every_sample_and_frame(tmp_path):
+    pooled = lattice_frames()
+    out = tmp_path / "a.h5"
+    write_analysis(out, pooled, parameters={"region": None, "frames": "::"})
+    back = read_analysis(out)
+    p = back.pooled
+    for attr in ("phi", "phi_ids", "phi_types", "phi_radii", "neighbours", "psi6", "gaps", "gap_ids", "gap_types"):
+        np.testing.assert_array_equal(getattr(p, attr), getattr(pooled, attr), err_msg=attr)
+    assert p.frames == pooled.frames or [f.particles for f in p.frames] == [f.particles for f in pooled.frames]
+    for a, b in zip(p.frames, pooled.frames, strict=True):
+        assert (a.timestep, a.box, a.n_atoms, a.particles, a.pairs) == (b.timestep, b.box, b.n_atoms, b.particles, b.pairs)
+        assert a.source["file"] == b.source["file"] and a.source["frame"] == b.source["frame"]
+    assert p.summary() == pooled.summary()
+    assert back.summary["r_small"] == 0.5
+    assert back.parameters == {"region": None, "frames": "::"}
+    assert back.granopack_version == __version__
+    assert [r.file for r in back.runs] == ["a.dump", "b.txt"]
+    assert p.length_unit == "mm"
+
+
+def test_read_gaps_returns_the_pooled_gaps_and_r_small(tmp_path):
+    out = tmp_path / "g.h5"
+    write_analysis(out, lattice_frames())
+    gaps, r_small = read_gaps(out)
+    assert r_small == 0.5
+    expected = np.concatenate([np.full(48, 0.2), np.full(48, 0.4), np.full(18, 1.0)])
+    np.testing.assert_allclose(np.sort(gaps), np.sort(expected), rtol=1e-12)
+
+
+def test_schema_units_and_provenance(tmp_path):
+    frames = list(read_lammps_dump(SQUARE4, length_unit="mm"))
+    out = tmp_path / "s.h5"
+    write_analysis(out, analyze(frames))
+    with h5py.File(out) as h5:
+        assert h5.attrs["format"] == FORMAT and h5.attrs["schema_version"] == 1 and h5.attrs["complete"]
+        run = h5["runs/0000"]
+        assert run.attrs["source_sha256"] == hashlib.sha256(SQUARE4.read_bytes()).hexdigest()
+        assert run.attrs["source_bytes"] == SQUARE4.stat().st_size
+        assert run.attrs["source_file"] == str(SQUARE4)
+        assert run["particles/phi"].attrs["unit"] == "1"
+        assert run["particles/radius"].attrs["unit"] == "mm"
+        assert run["pairs/gap"].attrs["unit"] == "mm"
+        assert run["pairs/id"].shape[1] == 2
+        assert sorted(run["frames"]) == ["000000", "000001", "000002"]
+        f2 = run["frames/000002"].attrs
+        assert f2["timestep"] == 300 and list(f2["box_lo"]) == [-2.0, 10.0] and list(f2["box_periodic"]) == [True, True]
+        assert list(f2["particles"]) == [8, 12]
+        # square4: 2 × 2 cells with r = 1, 0.5, 1
+        np.testing.assert_allclose(run["particles/phi"][()], np.repeat([math.pi / 4, math.pi / 16, math.pi / 4], 4))
+        assert h5["summary"].attrs["n_frames"] == 3 and h5["summary"].attrs["length_unit"] == "mm"
+    assert summary_of(out)["n_particles"] == 12
+
+
+def test_unknown_length_unit_is_said(tmp_path):
+    out = tmp_path / "u.h5"
+    write_analysis(out, analyze(read_lammps_dump(SQUARE4)))
+    with h5py.File(out) as h5:
+        assert h5["runs/0000/pairs/gap"].attrs["unit"] == "unknown"
+    assert read_analysis(out).pooled.length_unit is None
+
+
+def test_reader_refuses_files_that_are_not_complete_analyses(tmp_path):
+    out = tmp_path / "ok.h5"
+    write_analysis(out, lattice_frames())
+    incomplete = tmp_path / "incomplete.h5"
+    incomplete.write_bytes(out.read_bytes())
+    with h5py.File(incomplete, "r+") as h5:
+        del h5.attrs["complete"]
+    foreign = tmp_path / "foreign.h5"
+    with h5py.File(foreign, "w") as h5:
+        h5["x"] = [1, 2, 3]
+    damaged = tmp_path / "damaged.h5"
+    damaged.write_bytes(out.read_bytes())
+    with h5py.File(damaged, "r+") as h5:
+        del h5["runs/0000/pairs/gap"]
+    text = tmp_path / "text.h5"
+    text.write_text("hello")
+    cases = [
+        (incomplete, "incomplete.h5 is incomplete"),
+        (foreign, "not a granopack analysis file"),
+        (damaged, "damaged.h5 is damaged"),
+        (text, "text.h5 is not a readable HDF5 file"),
+        (tmp_path / "missing.h5", "missing.h5: no such file"),
+        (tmp_path, "is a directory"),
+    ]
+    for path, message in cases:
+        with pytest.raises(InputError, match=message):
+            read_gaps(path)
+        with pytest.raises(InputError, match=message):
+            read_analysis(path)
+
+
+def test_failed_write_leaves_the_previous_file_and_no_temporary(tmp_path, monkeypatch):
+    out = tmp_path / "a.h5"
+    write_analysis(out, lattice_frames())
+    before = out.read_bytes()
+    import granopack.store as store
+
+    def boom(*args, **kwargs):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(store, "_write", boom)
+    with pytest.raises(InputError, match="cannot write .*a.h5: No space left on device"):
+        write_analysis(out, lattice_frames())
+    assert out.read_bytes() == before
+    assert sorted(os.listdir(tmp_path)) == ["a.h5"]
+
+
+def test_a_killed_writer_never_leaves_an_accepted_file(tmp_path):
+    """The writing process dies (os._exit: no cleanup) after some data but before 'complete'."""
+    script = textwrap.dedent(f"""
+        import os, sys
+        sys.path.insert(0, {str(os.path.dirname(__file__))!r})
+        import granopack.store as store
+        from test_store_hdf5 import lattice_frames
+        real = store._write
+        def dying(h5, *args):
+            real(h5, *args)
+            h5.flush()
+            os._exit(9)  # after every dataset, before the 'complete' attribute and the rename
+        store._write = dying
+        store.write_analysis(sys.argv[1], lattice_frames())
+    """)
+    out = tmp_path / "k.h5"
+    proc = subprocess.run([sys.executable, "-c", script, str(out)], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 9, proc.stderr
+    assert not out.exists()
+    leftovers = [p for p in tmp_path.iterdir()]
+    assert len(leftovers) == 1 and leftovers[0].name.startswith(".k.h5.") and leftovers[0].suffix == ".tmp"
+    with pytest.raises(InputError, match="incomplete"):
+        read_gaps(leftovers[0])
+
+
+def test_bad_output_paths(tmp_path):
+    pooled = lattice_frames()
+    with pytest.raises(InputError, match="folder .* does not exist"):
+        write_analysis(tmp_path / "no" / "a.h5", pooled)
+    with pytest.raises(InputError, match="is a directory"):
+        write_analysis(tmp_path, pooled)
+    with pytest.raises(InputError, match="not JSON-serialisable"):
+        write_analysis(tmp_path / "a.h5", pooled, parameters={"x": object()})
