@@ -25,7 +25,7 @@ import subprocess
 from dataclasses import dataclass, fields
 from functools import lru_cache
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Mapping, Sequence
 
 import jinja2
 
@@ -493,11 +493,15 @@ def _run(argv: list[str], kind: str, env: Mapping[str, str] | None,
 
 
 def _last_line(text: str) -> str:
+    """The last non-empty line of a command's output, without its ``sbatch: error:`` prefix."""
     lines = [ln.strip() for ln in text.strip().splitlines() if ln.strip()]
-    return lines[-1] if lines else "(no message)"
+    if not lines:
+        return "(no message)"
+    return re.sub(r"^[a-z]+: error: ", "", lines[-1])
 
 
-def submit(script_path: str | os.PathLike, kind: str, *, env: Mapping[str, str] | None = None) -> str:
+def submit(script_path: str | os.PathLike, kind: str, *, indices: Sequence[int] | None = None,
+           env: Mapping[str, str] | None = None) -> str:
     """Submit a batch script: ``sbatch --parsable SCRIPT`` or ``qsub SCRIPT``.
 
     Parameters
@@ -505,6 +509,11 @@ def submit(script_path: str | os.PathLike, kind: str, *, env: Mapping[str, str] 
     script_path : str or path
         The rendered script; submitted from its own folder.
     kind : {"slurm", "pbs"}
+    indices : sequence of int, optional
+        SLURM only: submit just these array indices (``sbatch --array=1,4-6``, which overrides
+        the script's ``--array``), e.g. the failed and missing tasks on a resubmission. For PBS,
+        resubmit the whole script (PBS Pro's ``-J`` takes no index list); tasks skip points
+        already done.
     env : mapping, optional
         Environment for the command (e.g. with ``SLURM_CONF``); default the current one.
 
@@ -523,7 +532,16 @@ def submit(script_path: str | os.PathLike, kind: str, *, env: Mapping[str, str] 
     path = Path(script_path)
     if not path.is_file():
         raise InputError(f"script_path: no such file: {path}")
-    argv = ["sbatch", "--parsable", str(path)] if kind == "slurm" else ["qsub", str(path)]
+    if kind == "slurm":
+        argv = ["sbatch", "--parsable"]
+        if indices is not None:
+            argv.append(f"--array={_index_ranges(indices)}")
+        argv.append(str(path))
+    else:
+        if indices is not None:
+            raise InputError("indices: PBS Pro's -J takes a range, not a list of indices; "
+                             "resubmit the whole script (tasks skip points already done)")
+        argv = ["qsub", str(path)]
     proc = _run(argv, kind, env, cwd=str(path.parent.absolute()))
     if proc.returncode != 0:
         raise SchedulerError(f"{argv[0]} refused {path}: {_last_line(proc.stderr or proc.stdout)}")
@@ -533,6 +551,23 @@ def submit(script_path: str | os.PathLike, kind: str, *, env: Mapping[str, str] 
         return _job_id(job_id, kind)
     except InputError:
         raise SchedulerError(f"{argv[0]} printed no job id for {path}: {proc.stdout.strip()!r}") from None
+
+
+def _index_ranges(indices: Sequence[int]) -> str:
+    """``[0, 1, 2, 5, 7, 8]`` -> ``"0-2,5,7-8"`` (sorted, duplicates dropped)."""
+    if isinstance(indices, (str, bytes)) or not isinstance(indices, Sequence) or not indices:
+        raise InputError(f"indices: expected a non-empty list of array indices, got {indices!r}")
+    values = sorted({_integer(i, "indices", lo=0) for i in indices})
+    parts: list[str] = []
+    start = prev = values[0]
+    for value in values[1:] + [None]:
+        if value is not None and value == prev + 1:
+            prev = value
+            continue
+        parts.append(str(start) if start == prev else f"{start}-{prev}")
+        if value is not None:
+            start = prev = value
+    return ",".join(parts)
 
 
 _PBS_STATES = {"Q": "PENDING", "W": "PENDING", "T": "PENDING", "H": "HELD", "S": "SUSPENDED",

@@ -334,14 +334,24 @@ def start_cluster(root: Path) -> SlurmCluster:
     return cluster
 
 
+# One cluster per test session, however many modules import the fixture: pytest makes one
+# session-scoped fixture definition per importing module, so they share this, counted.
+_SHARED: dict[str, object] = {"cluster": None, "users": 0}
+
+
 @pytest.fixture(scope="session")
 def slurm_cluster(tmp_path_factory) -> SlurmCluster:
     """A real single-node SLURM shared by the session's tests (see the module docstring)."""
     reason = unavailable()
     if reason:
         pytest.skip(reason)
-    cluster = start_cluster(tmp_path_factory.mktemp("slurm"))
+    if _SHARED["cluster"] is None:
+        _SHARED["cluster"] = start_cluster(tmp_path_factory.mktemp("slurm"))
+    _SHARED["users"] += 1
     try:
-        yield cluster
+        yield _SHARED["cluster"]
     finally:
-        cluster.stop()
+        _SHARED["users"] -= 1
+        if _SHARED["users"] == 0:
+            cluster, _SHARED["cluster"] = _SHARED["cluster"], None
+            cluster.stop()

@@ -203,6 +203,24 @@ def test_scheduler_calls_validate_their_arguments(tmp_path):
         cancel("1; scancel -u root", "slurm")
 
 
+def test_resubmitted_indices_are_compressed_into_ranges():
+    from granopack.scheduler import _index_ranges
+
+    assert _index_ranges([8, 0, 1, 2, 5, 7, 2]) == "0-2,5,7-8"
+    assert _index_ranges([3]) == "3"
+    with pytest.raises(InputError, match="indices: expected a non-empty list"):
+        _index_ranges([])
+    with pytest.raises(InputError, match="indices: expected an integer >= 0, got -1"):
+        _index_ranges([-1])
+
+
+def test_pbs_resubmission_of_single_indices_is_refused(tmp_path):
+    script = tmp_path / "job.sh"
+    script.write_text("#!/bin/bash\n")
+    with pytest.raises(InputError, match="indices: PBS Pro's -J takes a range"):
+        submit(script, "pbs", indices=[1, 3])
+
+
 def test_task_log_picks_the_newest_submission(tmp_path):
     for name in ("ls_sweep_100_3.log", "ls_sweep_99_3.log", "ls_sweep_100_13.log", "other.txt"):
         (tmp_path / name).write_text(name)
