@@ -109,7 +109,7 @@ def compare(measured_phi, model) -> Comparison:
 
 
 def predict_families(gaps, r_small: float, radii=None, weights=None, *, samples: int = 10_000,
-                     seed: int | None = 0, **options) -> dict[str, ModelResult]:
+                     seed: int | None = 0, negative: str = "error", **options) -> dict[str, ModelResult]:
     """The model for one measured run with the paper's four P(s).
 
     Parameters
@@ -122,6 +122,8 @@ def predict_families(gaps, r_small: float, radii=None, weights=None, *, samples:
         P(r), as for `granocentric.simulate` (default the paper's bidisperse mixture).
     samples, seed : int
         Per family; every family uses the same seed.
+    negative : {"error", "clip", "drop"}
+        Negative measured gaps (overlaps), as for `granocentric.Empirical`.
     **options
         ``redistribute``, ``construction``, ``block``, ``jobs`` for `granocentric.simulate`.
 
@@ -130,7 +132,7 @@ def predict_families(gaps, r_small: float, radii=None, weights=None, *, samples:
     dict
         ``{"exp", "exp_cut", "exponential", "delta"}`` -> ModelResult, λ = s̄ of `gaps`.
     """
-    emp = Empirical(gaps)
+    emp = Empirical(gaps, negative=negative)
     laws = {"exp": emp, "exp_cut": Empirical(emp.samples, cut=r_small),
             "exponential": Exponential(emp.mean), "delta": Delta(emp.mean)}
     return {k: simulate(g, radii, weights, samples=samples, seed=seed, **options) for k, g in laws.items()}

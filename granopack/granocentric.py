@@ -590,13 +590,18 @@ def _species(rng: np.random.Generator, cdf: np.ndarray, size) -> np.ndarray:
 
 
 def _expected_neighbours(radii, weights, gaps) -> float:
-    """2π / E[Θ], roughly the mean number of neighbours (from a pilot that is not the result)."""
-    s = np.asarray(gaps._pilot() if hasattr(gaps, "_pilot") else gaps.sample(np.random.default_rng(0), 4096), float)
-    s = s.ravel()
-    rc = radii[:, None, None]
-    rj = radii[None, :, None]
-    theta = 2.0 * np.arcsin(rj / (rc + rj + s[None, None, :]))
-    mean_theta = float(np.einsum("i,j,ijk->", weights, weights, theta) / s.size)
+    """2π / E[Θ], roughly the mean number of neighbours.
+
+    Estimated from 8192 (r_c, r_j, s) triples of a private stream (seed 0), so it costs the
+    same for any number of radii and never touches the caller's stream.
+    """
+    rng = np.random.default_rng(0)
+    s = np.asarray(gaps._pilot() if hasattr(gaps, "_pilot") else gaps.sample(rng, 4096), float).ravel()
+    k = 8192
+    rc = rng.choice(radii, k, p=weights)
+    rj = rng.choice(radii, k, p=weights)
+    s = s[rng.integers(0, s.size, k)]
+    mean_theta = float(np.mean(2.0 * np.arcsin(rj / (rc + rj + s))))
     return THETA_C / max(mean_theta, 1e-12)
 
 
