@@ -164,7 +164,7 @@ def _mem(value: Any, where: str) -> str:
     """Memory per job, ``"4G"``, ``"500M"``, ``"1.5GB"`` (binary units); re-emitted in MiB."""
     expected = 'a memory size like "4G" or "500M" (units K, M, G, T)'
     text = _string(value, where, expected)
-    match = _MEM.fullmatch(text.strip())
+    match = _MEM.fullmatch(text)
     if not match:
         raise InputError(f"{where}: expected {expected}, got {text!r}")
     mib = math.ceil(float(match.group(1)) * _MEM_MIB[match.group(2).upper()])

@@ -81,6 +81,7 @@ def test_memory_units(text, mib):
     ("mem", "4", r'executor\.mem: expected a memory size like "4G"'),
     ("mem", 4096, r"executor\.mem: .*got int 4096"),
     ("mem", "0M", r"executor\.mem: expected a memory size > 0"),
+    ("mem", "4G ", r"executor\.mem: expected a memory size like"),
     ("ntasks", 0, r"executor\.ntasks: expected an integer >= 1, got 0"),
     ("ntasks", 2.0, r"executor\.ntasks: expected an integer >= 1, got float 2\.0"),
     ("ntasks", True, r"executor\.ntasks: expected an integer >= 1, got bool True"),
