@@ -1,0 +1,201 @@
+"""`granopack analyze`: local area fractions and gaps of packings read from dumps, pooled over frames."""
+from __future__ import annotations
+
+import argparse
+import contextlib
+import os
+import sys
+import time
+import warnings
+
+from ..errors import InputError
+from ..io import FORMATS, parse_frames, parse_radius_map, read_packings
+from ..stats import analyze, parse_region
+from ._common import add_json_flag, number, print_json, print_table
+
+#: Table labels of the summary keys, in order.
+LABELS = {
+    "phi_mean": "phi_mean (φ̄)",
+    "phi_var": "phi_var (σ²)",
+    "s_mean_rs": "s_mean / r_S",
+    "s_std_rs": "s_std / r_S",
+    "n_mean": "n_mean (n̄)",
+    "n_particles": "particles",
+    "n_frames": "frames",
+}
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser(
+        "analyze",
+        help="measure local area fractions and gaps of packings in LAMMPS dumps, YADE exports or tables",
+        description="Read packings frame by frame (LAMMPS text dumps, optionally gzip-compressed; YADE "
+        "text exports; plain 'frame x y r' tables), build their Laguerre tessellations and pool "
+        "phi_i = pi r_i^2 / V_i, the edge-to-edge gaps s and the neighbour counts over all frames "
+        "of all files. Prints phi_mean, phi_var (population variance), s_mean/r_S, s_std/r_S "
+        "(r_S the smallest radius), n_mean, the particles counted and the frames.",
+    )
+    p.add_argument("inputs", nargs="+", metavar="DUMP", help="input files, analysed in the order given")
+    p.add_argument("-o", "--output", metavar="OUT.h5", help="write every sample to an HDF5 analysis file (docs/hdf5.md)")
+    radius = p.add_mutually_exclusive_group()
+    radius.add_argument("--radius-column", metavar="NAME",
+                        help="dump column holding radii (default: radius, else diameter halved)")
+    radius.add_argument("--radius-map", metavar="TYPE=R,...", type=_radius_map,
+                        help="radius of each atom type, for dumps without a radius column, e.g. 1=0.43,2=0.29")
+    p.add_argument("--frames", metavar="START:STOP:STEP", type=_frames, default=slice(None),
+                   help="frames of each file to analyse, 0-based, negative from the end; write a negative start "
+                   "as --frames=-5: (default: all)")
+    p.add_argument("--region", metavar="inner=FRACTION", type=_region,
+                   help="count only particles whose whole cell lies in the central FRACTION of the box area "
+                   "(the paper keeps inner=0.2 of its bounded packings; default: every particle)")
+    p.add_argument("--format", choices=FORMATS, default="auto", help="input format (default: from the first line)")
+    p.add_argument("--length-unit", metavar="UNIT", help="length unit of the inputs, recorded in the output "
+                   "(LAMMPS dumps with 'ITEM: UNITS' say it themselves)")
+    p.add_argument("--plot", metavar="DIR", help="write P(phi) (with P_L and P_S) and P(s) as PNGs into DIR")
+    p.add_argument("--bins", type=number(int, 1, 10_000), default=50, help="histogram bins of the plots (default 50)")
+    p.add_argument("--jobs", type=number(int, 1, 1024), default=1, metavar="N",
+                   help="worker processes for the tessellations (default 1)")
+    add_json_flag(p)
+    p.set_defaults(run=run)
+
+
+def _typed(parse):
+    def wrapped(text):
+        try:
+            return parse(text)
+        except InputError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
+
+    return wrapped
+
+
+_radius_map = _typed(parse_radius_map)
+_frames = _typed(parse_frames)
+_region = _typed(parse_region)
+
+
+@contextlib.contextmanager
+def _one_line_warnings():
+    """Warnings (a truncated last frame) as one 'granopack analyze: warning: ...' line on stderr."""
+    previous = warnings.showwarning
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        print(f"granopack analyze: warning: {message}", file=sys.stderr)
+
+    warnings.showwarning = show
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("default")
+            warnings.filterwarnings("ignore", module="MDAnalysis")
+            yield
+    finally:
+        warnings.showwarning = previous
+
+
+def run(args: argparse.Namespace) -> int:
+    for name in args.inputs:
+        if not os.path.exists(name):
+            raise InputError(f"{name}: no such file")
+        if os.path.isdir(name):
+            raise InputError(f"{name} is a directory; expected a dump file")
+    if args.output is not None:
+        folder = os.path.dirname(os.path.abspath(args.output))
+        if os.path.isdir(args.output):
+            raise InputError(f"-o {args.output} is a directory; expected an output file name like out.h5")
+        if not os.path.isdir(folder):
+            raise InputError(f"-o {args.output}: folder {folder} does not exist")
+    if args.plot is not None and os.path.exists(args.plot) and not os.path.isdir(args.plot):
+        raise InputError(f"--plot {args.plot} is a file; expected a folder for the PNGs")
+    hashes = {}
+    if args.output is not None:
+        from ..store import sha256_file
+
+        hashes = {name: sha256_file(name) for name in args.inputs}
+
+    def packings():
+        for name in args.inputs:
+            yield from read_packings(name, format=args.format, radius_column=args.radius_column,
+                                     radius_map=args.radius_map, frames=args.frames, length_unit=args.length_unit)
+
+    start = time.perf_counter()
+    with _one_line_warnings():
+        try:
+            pooled = analyze(packings(), region=args.region, jobs=args.jobs, progress=sys.stderr.isatty())
+        except InputError as exc:
+            if "no frames to pool" in str(exc):
+                raise InputError(
+                    f"no complete frames selected (--frames {_slice_text(args.frames)}) in {', '.join(args.inputs)}"
+                ) from None
+            raise
+    elapsed = time.perf_counter() - start
+    if pooled.n_particles == 0:
+        raise InputError("no particle was counted: every cell lies outside the --region (or is empty)")
+    summary = pooled.summary()
+    if args.output is not None:
+        from ..store import write_analysis
+
+        parameters = {
+            "inputs": list(args.inputs), "format": args.format, "radius_column": args.radius_column,
+            "radius_map": {str(k): v for k, v in (args.radius_map or {}).items()} or None,
+            "frames": _slice_text(args.frames), "region": None if args.region is None else str(args.region),
+            "length_unit": args.length_unit,
+        }
+        write_analysis(args.output, pooled, parameters=parameters, hashes=hashes)
+    if args.plot is not None:
+        write_plots(pooled, args.plot, bins=args.bins)
+    if args.json:
+        print_json(summary)
+    else:
+        print_table([(LABELS[k], v) for k, v in summary.items()], file=sys.stdout)
+        rate = pooled.frames and sum(f.n_atoms for f in pooled.frames) / max(elapsed, 1e-9)
+        print(f"({elapsed:.2f} s, {rate:.3g} particle-frames/s)", file=sys.stderr)
+    return 0
+
+
+def _slice_text(sl: slice) -> str:
+    return ":".join("" if v is None else str(v) for v in (sl.start, sl.stop, sl.step))
+
+
+def write_plots(pooled, folder: str, *, bins: int = 50) -> list[str]:
+    """Write ``p_phi.png`` (P(φ), P_L, P_S) and ``p_s.png`` (P(s/r_S), all and per species pair)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    try:
+        os.makedirs(folder, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"--plot {folder}: cannot create the folder: {exc.strerror or exc}") from None
+    paths = []
+    h = pooled.p_phi(bins=bins)
+    fig, ax = plt.subplots(figsize=(5, 3.6), dpi=120)
+    ax.plot(h.centres, h.density, "k-", label="P(φ)")
+    if pooled.large.any():
+        ax.plot(h.centres, h.parts["large"], "--", label="P_L(φ)")
+        ax.plot(h.centres, h.parts["small"], ":", label="P_S(φ)")
+    ax.set_xlabel("φ")
+    ax.set_ylabel("P(φ)")
+    ax.set_title(f"φ̄ = {pooled.phi_mean:.4f}, σ² = {pooled.phi_var:.3g}  ({pooled.n_particles} cells)", fontsize=9)
+    ax.legend(frameon=False)
+    fig.tight_layout()
+    paths.append(os.path.join(folder, "p_phi.png"))
+    fig.savefig(paths[-1])
+    plt.close(fig)
+    if pooled.n_pairs:
+        h = pooled.p_s(bins=bins)
+        fig, ax = plt.subplots(figsize=(5, 3.6), dpi=120)
+        ax.plot(h.centres, h.density, "k-", label="P(s)")
+        if len(h.parts) > 1:
+            for name, part in h.parts.items():
+                ax.plot(h.centres, part, "--", label=f"types {name}")
+        ax.set_yscale("log")
+        ax.set_xlabel("s / r_S")
+        ax.set_ylabel("P(s / r_S)")
+        ax.set_title(f"s̄ = {pooled.s_mean_rs:.3g} r_S, std = {pooled.s_std_rs:.3g} r_S", fontsize=9)
+        ax.legend(frameon=False)
+        fig.tight_layout()
+        paths.append(os.path.join(folder, "p_s.png"))
+        fig.savefig(paths[-1])
+        plt.close(fig)
+    return paths
