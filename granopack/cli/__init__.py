@@ -13,7 +13,7 @@ from .. import __version__
 from ..errors import InputError
 
 #: Subcommand modules, in the order `granopack --help` lists them.
-COMMANDS = ("example", "model")
+COMMANDS = ("example", "model", "analyze")
 
 
 class _Parser(argparse.ArgumentParser):
