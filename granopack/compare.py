@@ -150,12 +150,13 @@ def _figure(width=5.0, height=3.8):
 
 
 def _tex(label: str) -> str:
-    """'P^δ(s)' -> mathtext '$P^{\\delta}(s)$' for legends; other labels unchanged."""
+    """'P^δ(s) sweep' -> mathtext '$P^{\\delta}(s)$ sweep' for legends; other labels unchanged."""
     if not label.startswith("P^"):
         return label
-    head, paren, tail = label[2:].partition("(")
+    word, space, rest = label.partition(" ")
+    head, paren, tail = word[2:].partition("(")
     head = head.replace("δ", r"\delta").replace("λ", r"\lambda")
-    return f"$P^{{{head}}}" + (f"({tail}" if paren else "") + "$"
+    return f"$P^{{{head}}}" + (f"({tail}" if paren else "") + "$" + space + rest
 
 
 def _save(fig, path) -> str:

@@ -1,4 +1,9 @@
-"""`granopack model`: the granocentric model for one gap law, or a sweep of the mean gap."""
+"""`granopack model` (the granocentric model for one gap law, or a sweep of the mean gap) and
+`granopack compare` (measured P(φ) of an analysis file against the model's four P(s) families).
+
+Both subcommands are registered from this module: `compare` is the model's other half and
+shares its options.
+"""
 from __future__ import annotations
 
 import argparse
@@ -59,6 +64,7 @@ def add_parser(sub) -> None:
     p.add_argument("--plot", metavar="DIR", help="write PNGs: P(phi) for --gaps; sigma^2(phi) and n(phi) for --sweep")
     add_json_flag(p)
     p.set_defaults(run=run)
+    _add_compare(sub)
 
 
 def parse_gaps(spec: str, negative: str = "error"):
@@ -152,6 +158,132 @@ def _sweep(args, radii, weights, common) -> int:
     print(f"{'s_mean':>10} {'phi_mean':>10} {'phi_var':>11} {'n_mean':>8}")
     for row in zip(sw.s_mean, sw.phi_mean, sw.phi_var, sw.n_mean):
         print(f"{row[0]:10.5g} {row[1]:10.6f} {row[2]:11.5g} {row[3]:8.4f}")
+    for path in out.get("plots", []):
+        print(f"plot {path}")
+    return 0
+
+
+# ------------------------------------------------------------------------------ compare
+
+def _add_compare(sub) -> None:
+    p = sub.add_parser(
+        "compare",
+        help="measured P(phi) of an analysis file against the granocentric model's four P(s)",
+        description="For each run of a `granopack analyze -o` file, run the granocentric model with "
+        "the paper's four gap laws (the run's measured gaps P^exp, those below r_S P^exp,cut, an "
+        "exponential and a delta law with the measured mean gap) and the run's measured P(r); print "
+        "the differences in phi mean and variance, the KS statistic and the Wasserstein distance.",
+    )
+    p.add_argument("results", metavar="RESULTS.h5", help="analysis file written by granopack analyze -o")
+    p.add_argument("--radii", type=_floats, default=None, metavar="R1,R2,...",
+                   help="P(r) of the model (default: the measured radii of each run and their frequencies)")
+    p.add_argument("--weights", type=_floats, default=None, metavar="W1,W2,...",
+                   help="relative number of each of --radii (default equal)")
+    p.add_argument("--samples", type=number(int, 1, 10**9), default=10_000,
+                   help="Monte Carlo cells per family and run (default 10000)")
+    p.add_argument("--seed", type=number(int, 0), default=0, help="random seed (default 0)")
+    p.add_argument("--redistribute", choices=REDISTRIBUTIONS, default="paper", help="as for granopack model")
+    p.add_argument("--construction", choices=CONSTRUCTIONS, default="half", help="as for granopack model")
+    p.add_argument("--negative-gaps", choices=("error", "clip", "drop"), default="error",
+                   help="negative measured gaps (overlaps): refuse (default), clip to 0 or drop")
+    p.add_argument("--jobs", type=number(int, 1, 256), default=1, help="worker processes (default 1)")
+    p.add_argument("--plot", metavar="DIR", help="write PNGs: P(phi) overlay per run, sigma^2(phi) and n(phi) planes")
+    add_json_flag(p)
+    p.set_defaults(run=run_compare)
+
+
+def _run_slices(pooled):
+    """(source, frames, particle slice, pair slice, r_S) of each run: consecutive frames of one file."""
+    runs = []
+    for f in pooled.frames:
+        key = f.source.get("file")
+        if runs and runs[-1][0] == key:
+            src, n, (k0, _), (p0, _), rs = runs[-1]
+            runs[-1] = (src, n + 1, (k0, f.particles[1]), (p0, f.pairs[1]), min(rs, f.r_small))
+        else:
+            runs.append((key, 1, tuple(f.particles), tuple(f.pairs), f.r_small))
+    return runs
+
+
+def run_compare(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from ..compare import (
+        FAMILIES, compare, plot_neighbours, plot_pdf, plot_variance_plane, predict_families, sweep_range,
+    )
+    from ..store import read_analysis
+
+    if args.weights is not None and args.radii is None:
+        raise InputError("--weights needs --radii")
+    analysis = read_analysis(args.results)
+    pooled = analysis.pooled
+    options = dict(samples=args.samples, seed=args.seed, redistribute=args.redistribute,
+                   construction=args.construction, jobs=args.jobs, negative=args.negative_gaps)
+    runs, per_family = [], {k: [] for k in FAMILIES}
+    measured_points = ([], [], [])
+    for r, (src, n_frames, (k0, k1), (p0, p1), r_small) in enumerate(_run_slices(pooled)):
+        where = f"{args.results}: run {r} ({src})"
+        phi = pooled.phi[k0:k1]
+        gaps = pooled.gaps[p0:p1]
+        if phi.size == 0 or gaps.size == 0:
+            raise InputError(f"{where} has {phi.size} phi and {gaps.size} gap samples; expected some of each")
+        if args.radii is None:
+            radii, counts = np.unique(pooled.phi_radii[k0:k1], return_counts=True)
+            radii, weights = radii[::-1], counts[::-1]  # largest first, as the paper's 43, 29
+        else:
+            radii, weights = args.radii, args.weights
+        try:
+            models = predict_families(gaps, r_small, radii, weights, **options)
+        except InputError as exc:
+            hint = " (see --negative-gaps)" if "negative" in str(exc) else ""
+            raise InputError(f"{where}: {exc}{hint}") from None
+        measured = {"phi_mean": float(phi.mean()), "phi_var": float(phi.var()),
+                    "s_mean": float(models["exp"].gaps.mean), "r_small": float(r_small),
+                    "n_mean": float(pooled.neighbours[k0:k1].mean()), "n_particles": int(phi.size)}
+        measured_points[0].append(measured["phi_mean"])
+        measured_points[1].append(measured["phi_var"])
+        measured_points[2].append(measured["n_mean"])
+        row = {"source": src, "n_frames": n_frames, "measured": measured,
+               "radii": np.asarray(models["exp"].radii).tolist(),
+               "weights": np.asarray(models["exp"].weights).tolist(), "models": {}}
+        for key, res in models.items():
+            per_family[key].append(res)
+            row["models"][key] = {**res.summary(), **compare(phi, res).to_dict()}
+        if args.plot:
+            row["plot"] = plot_pdf(phi, {FAMILIES[k]: v for k, v in models.items()},
+                                   os.path.join(args.plot, f"compare_run{r:04d}_pdf.png"), title=str(src))
+        runs.append(row)
+    out = {"file": args.results, "samples": args.samples, "runs": runs}
+    if args.plot:
+        from ..granocentric import sweep
+
+        s_bar = [row["measured"]["s_mean"] for row in runs]
+        curves = {}
+        for family, label in (("delta", FAMILIES["delta"]), ("exponential", FAMILIES["exponential"])):
+            grid = np.unique(np.concatenate([sweep_range(min(s_bar)), sweep_range(max(s_bar))]))
+            curves[label + " sweep"] = sweep(family, grid, runs[0]["radii"], runs[0]["weights"],
+                                             samples=args.samples, seed=args.seed, redistribute=args.redistribute,
+                                             construction=args.construction, jobs=args.jobs)
+        points = {FAMILIES[k]: v for k, v in per_family.items()}
+        out["plots"] = [
+            plot_variance_plane(os.path.join(args.plot, "compare_variance.png"),
+                                measured=measured_points[:2], curves=curves, points=points),
+            plot_neighbours(os.path.join(args.plot, "compare_neighbours.png"),
+                            measured=(measured_points[0], measured_points[2]), curves=curves, points=points),
+        ]
+    if args.json:
+        print_json(out)
+        return 0
+    for r, row in enumerate(runs):
+        m = row["measured"]
+        print(f"run {r}: {row['source']} ({row['n_frames']} frames, {m['n_particles']} cells): measured "
+              f"phi_mean {m['phi_mean']:.6f}, phi_var {m['phi_var']:.6g}, s_mean {m['s_mean']:.6g}")
+        print(f"  {'P(s)':<13} {'phi_mean':>9} {'d_mean':>9} {'phi_var':>10} {'d_var':>10} {'KS':>7} {'W1':>9}")
+        for key, v in row["models"].items():
+            print(f"  {FAMILIES[key]:<13} {v['phi_mean']:9.6f} {v['d_phi_mean']:+9.5f} {v['phi_var']:10.5g} "
+                  f"{v['d_phi_var']:+10.3g} {v['ks']:7.4f} {v['wasserstein']:9.3g}")
+        if "plot" in row:
+            print(f"  plot {row['plot']}")
     for path in out.get("plots", []):
         print(f"plot {path}")
     return 0
