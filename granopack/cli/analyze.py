@@ -5,7 +5,6 @@ import argparse
 import contextlib
 import os
 import sys
-import time
 import warnings
 
 from ..errors import InputError
@@ -117,7 +116,6 @@ def run(args: argparse.Namespace) -> int:
             yield from read_packings(name, format=args.format, radius_column=args.radius_column,
                                      radius_map=args.radius_map, frames=args.frames, length_unit=args.length_unit)
 
-    start = time.perf_counter()
     with _one_line_warnings():
         try:
             pooled = analyze(packings(), region=args.region, jobs=args.jobs, progress=sys.stderr.isatty())
@@ -127,7 +125,6 @@ def run(args: argparse.Namespace) -> int:
                     f"no complete frames selected (--frames {_slice_text(args.frames)}) in {', '.join(args.inputs)}"
                 ) from None
             raise
-    elapsed = time.perf_counter() - start
     if pooled.n_particles == 0:
         raise InputError("no particle was counted: every cell lies outside the --region (or is empty)")
     summary = pooled.summary()
@@ -147,8 +144,6 @@ def run(args: argparse.Namespace) -> int:
         print_json(summary)
     else:
         print_table([(LABELS[k], v) for k, v in summary.items()], file=sys.stdout)
-        rate = pooled.frames and sum(f.n_atoms for f in pooled.frames) / max(elapsed, 1e-9)
-        print(f"({elapsed:.2f} s, {rate:.3g} particle-frames/s)", file=sys.stderr)
     return 0
 
 
