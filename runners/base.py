@@ -1,0 +1,357 @@
+"""What both engine runners share: the run folder, the process, the log, and the errors.
+
+A run happens in one folder and writes nowhere else: the rendered input, the engine's log,
+``final.dump`` (LAMMPS dump format, whatever the engine) and ``parameters.json``. The engine is
+started with an argument list (never through a shell) in its own process group, under a
+wall-clock timeout that kills the whole group.
+"""
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import re
+import shutil
+import signal
+import subprocess
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from granopack.engines import GrowthParameters, input_name, render
+from granopack.errors import InputError
+
+__all__ = [
+    "DUMP_NAME",
+    "EngineError",
+    "EngineFailedError",
+    "EngineNotFoundError",
+    "EngineTimeoutError",
+    "RelaxationError",
+    "RunResult",
+    "find_binary",
+    "log_tail",
+    "prepare_run_dir",
+    "read_markers",
+]
+
+#: The final configuration in every run folder.
+DUMP_NAME = "final.dump"
+#: The growth trajectory, when ``dump_every`` is set.
+TRAJECTORY_NAME = "traj.dump"
+#: The parameters of the run, as JSON.
+PARAMETERS_NAME = "parameters.json"
+
+#: Lines of the log carried by an error.
+TAIL_LINES = 25
+
+
+class EngineError(RuntimeError):
+    """An engine run failed. The message ends with the tail of the engine's log.
+
+    Attributes
+    ----------
+    engine : str
+        ``'lammps'`` or ``'yade'``.
+    run_dir : pathlib.Path or None
+        The run folder.
+    log_path : pathlib.Path or None
+        The log that the tail comes from.
+    log_tail : str
+        Its last lines ('' when there is no log).
+    returncode : int or None
+        The exit code, None when the process was killed or never started.
+    """
+
+    def __init__(self, message: str, *, engine: str, run_dir=None, log_path=None, returncode=None) -> None:
+        self.reason = message
+        self.engine = engine
+        self.run_dir = None if run_dir is None else Path(run_dir)
+        self.log_path = None if log_path is None else Path(log_path)
+        self.returncode = returncode
+        self.log_tail = log_tail(self.log_path) if self.log_path else ""
+        text = message
+        if self.log_tail:
+            text += f"\n--- last lines of {self.log_path} ---\n{self.log_tail}"
+        super().__init__(text)
+
+
+class EngineNotFoundError(EngineError):
+    """The engine's binary (or mpirun) is not installed; the message names the Debian package."""
+
+
+class EngineTimeoutError(EngineError):
+    """The run exceeded its wall-clock timeout and its process group was killed."""
+
+
+class EngineFailedError(EngineError):
+    """The engine exited with an error code, printed an ERROR line, lost atoms or wrote no output."""
+
+
+class RelaxationError(EngineError):
+    """The relaxation ended without the largest overlap below the tolerance."""
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """A finished, successful engine run.
+
+    Attributes
+    ----------
+    engine : str
+    params : GrowthParameters
+    run_dir : pathlib.Path
+        The run folder (absolute).
+    input_path, log_path, dump_path : pathlib.Path
+        The rendered input, the engine's log and ``final.dump``.
+    command : tuple of str
+        The argument list that was run (in `run_dir`).
+    returncode : int
+    wall_s : float
+        Wall-clock time of the engine process, in seconds.
+    report : dict
+        What the engine itself reported on its ``GRANOPACK`` lines (``growth``, ``relax``,
+        ``done``, each a dict of numbers): its word, not a check.
+    phi : float or None
+        Global area fraction Σ π r² / box area from the radii and box in ``final.dump``
+        (None if the run was not verified).
+    max_overlap_rs : float or None
+        Largest overlap in ``final.dump`` by granopack's periodic KD-tree check, in units of
+        r_S (None if the run was not verified).
+    """
+
+    engine: str
+    params: GrowthParameters
+    run_dir: Path
+    input_path: Path
+    log_path: Path
+    dump_path: Path
+    command: tuple[str, ...]
+    returncode: int
+    wall_s: float
+    report: dict = field(default_factory=dict)
+    phi: float | None = None
+    max_overlap_rs: float | None = None
+
+    def packing(self):
+        """The final configuration read back from ``final.dump`` (a granopack.io.Packing)."""
+        from granopack.io import read_lammps_dump
+
+        return next(read_lammps_dump(self.dump_path, radius_column="radius"))
+
+
+_PACKAGES = {"lmp": "lammps", "yade": "yade", "mpirun": "openmpi-bin"}
+
+
+def find_binary(name: str, engine: str) -> str:
+    """The absolute path of an engine binary, or an error naming the Debian package to install.
+
+    Parameters
+    ----------
+    name : str
+        ``lmp``, ``yade`` or ``mpirun``, or a path to an executable.
+    engine : str
+        For the error.
+    """
+    path = shutil.which(name)
+    if path is None:
+        package = _PACKAGES.get(Path(name).name, None)
+        hint = (f"install Debian's package: apt-get install -y {package}" if package
+                else "give the path of an executable")
+        raise EngineNotFoundError(f"{name!r} was not found on PATH; {hint}", engine=engine)
+    return path
+
+
+def prepare_run_dir(run_dir, engine: str, params: GrowthParameters, *, template_dir=None) -> tuple[Path, Path]:
+    """Create the run folder, clear the outputs of an earlier run, write the input.
+
+    Parameters
+    ----------
+    run_dir : path-like
+        Created if missing (with its parents). If it exists it must be a folder; the files
+        granopack writes there are replaced, anything else is left alone.
+    engine : {'lammps', 'yade'}
+    params : GrowthParameters
+    template_dir : path-like, optional
+        The user's template folder, searched first.
+
+    Returns
+    -------
+    run_dir : pathlib.Path
+        Absolute.
+    input_path : pathlib.Path
+        The rendered input inside it.
+    """
+    if not isinstance(params, GrowthParameters):
+        raise InputError(f"params must be a GrowthParameters, got {type(params).__name__}")
+    text = render(params, engine, template_dir=template_dir)  # before touching the disk
+    folder = Path(os.fspath(run_dir)).absolute()
+    if folder.exists() and not folder.is_dir():
+        raise InputError(f"run folder {str(folder)!r} exists and is not a directory")
+    folder.mkdir(parents=True, exist_ok=True)
+    for name in (DUMP_NAME, TRAJECTORY_NAME, "log.lammps", "lammps.out", "yade.log", PARAMETERS_NAME):
+        stale = folder / name
+        if stale.is_symlink() or stale.is_file():
+            stale.unlink()
+    input_path = folder / input_name(engine)
+    if input_path.is_symlink():
+        input_path.unlink()  # never write through a link to somewhere else
+    input_path.write_text(text, encoding="utf-8")
+    (folder / PARAMETERS_NAME).write_text(
+        json.dumps({"engine": engine, **params.to_dict()}, indent=1, sort_keys=True) + "\n", encoding="utf-8"
+    )
+    return folder, input_path
+
+
+def run_process(command: list[str], *, cwd: Path, log_path: Path, timeout: float, engine: str,
+                env: dict | None = None) -> tuple[int, float]:
+    """Run `command` in `cwd`, stdout and stderr into `log_path`, under a wall-clock timeout.
+
+    The process gets its own session (process group); on timeout the whole group gets SIGTERM,
+    then SIGKILL two seconds later, so mpirun's ranks and YADE's threads go too.
+
+    Returns
+    -------
+    returncode : int
+    wall_s : float
+
+    Raises
+    ------
+    EngineTimeoutError
+    """
+    start = time.perf_counter()
+    with open(log_path, "wb") as log:
+        proc = subprocess.Popen(
+            command, cwd=cwd, stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
+            env=env, start_new_session=True,
+        )
+        try:
+            rc = proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            _kill_group(proc)
+            wall = time.perf_counter() - start
+            raise EngineTimeoutError(
+                f"{engine} exceeded the timeout of {timeout:g} s (killed after {wall:.1f} s)",
+                engine=engine, run_dir=cwd, log_path=log_path,
+            ) from None
+        except BaseException:  # KeyboardInterrupt: leave no engine behind
+            _kill_group(proc)
+            raise
+    return rc, time.perf_counter() - start
+
+
+def _kill_group(proc: subprocess.Popen) -> None:
+    for sig, wait in ((signal.SIGTERM, 2.0), (signal.SIGKILL, 5.0)):
+        try:
+            os.killpg(proc.pid, sig)
+        except ProcessLookupError:
+            break
+        try:
+            proc.wait(timeout=wait)
+            break
+        except subprocess.TimeoutExpired:
+            continue
+
+
+def log_tail(path, lines: int = TAIL_LINES) -> str:
+    """The last `lines` lines of a text file ('' if it does not exist)."""
+    try:
+        with open(path, "rb") as fh:
+            fh.seek(0, os.SEEK_END)
+            size = fh.tell()
+            fh.seek(max(0, size - 200 * lines))
+            data = fh.read()
+    except (FileNotFoundError, IsADirectoryError, TypeError):
+        return ""
+    text = data.decode("utf-8", errors="replace").splitlines()
+    return "\n".join(text[-lines:])
+
+
+_MARKER = re.compile(r"^GRANOPACK (\w+)((?: \w+=\S+)*)\s*$")
+
+
+def read_markers(text: str) -> dict:
+    """The ``GRANOPACK <stage> key=value ...`` lines of a log, as ``{stage: {key: number}}``."""
+    out: dict = {}
+    for line in text.splitlines():
+        m = _MARKER.match(line.strip())
+        if not m:
+            continue
+        values = {}
+        for item in m.group(2).split():
+            key, _, raw = item.partition("=")
+            try:
+                values[key] = int(raw)
+            except ValueError:
+                try:
+                    values[key] = float(raw)
+                except ValueError:
+                    values[key] = raw
+        out[m.group(1)] = values
+    return out
+
+
+def check_outcome(*, engine: str, params: GrowthParameters, run_dir: Path, log_path: Path, rc: int,
+                  text: str, error_lines: list[str]) -> dict:
+    """Turn an exit code and a log into a report, or the right error.
+
+    Raises
+    ------
+    EngineFailedError
+        Non-zero exit code, an error line, or no ``final.dump``/done line.
+    RelaxationError
+        The engine said the relaxation did not reach the tolerance.
+    """
+    markers = read_markers(text)
+    common = dict(engine=engine, run_dir=run_dir, log_path=log_path, returncode=rc)
+    if error_lines:
+        raise EngineFailedError(f"{engine} failed: {error_lines[0].strip()}", **common)
+    if rc != 0:
+        raise EngineFailedError(f"{engine} exited with code {rc}", **common)
+    relax = markers.get("relax")
+    if relax is not None and relax.get("converged") != 1:
+        raise RelaxationError(
+            f"{engine}: the relaxation did not reach the overlap tolerance {params.tolerance:g} r_S in "
+            f"{params.relax_steps} steps (largest overlap {relax.get('max_overlap_rs')} r_S); "
+            "raise relax_steps or grow more slowly (more growth_steps)",
+            **common,
+        )
+    if "done" not in markers or not (run_dir / DUMP_NAME).is_file():
+        raise EngineFailedError(f"{engine} ended without writing {DUMP_NAME}", **common)
+    return markers
+
+
+def verify_packing(result: RunResult) -> RunResult:
+    """granopack's own check of ``final.dump``, whatever the engine said.
+
+    Reads the dump back (``granopack.io``), measures the global area fraction from the dumped
+    radii and box, and the largest overlap with a periodic KD-tree over the dumped centres.
+
+    Returns
+    -------
+    RunResult
+        `result` with ``phi`` and ``max_overlap_rs`` filled in.
+
+    Raises
+    ------
+    RelaxationError
+        When the largest overlap exceeds ``params.tolerance`` r_S.
+    EngineFailedError
+        When the dump does not hold the requested number of disks.
+    """
+    from granopack.engines import area_fraction, max_overlap
+
+    packing = result.packing()
+    p = result.params
+    common = dict(engine=result.engine, run_dir=result.run_dir, log_path=result.log_path, returncode=result.returncode)
+    if packing.n_particles != p.n:
+        raise EngineFailedError(f"{DUMP_NAME} holds {packing.n_particles} disks, expected {p.n}", **common)
+    phi = area_fraction(packing.radii, packing.box)
+    overlap_rs = max_overlap(packing.positions, packing.radii, packing.box) / p.r_small
+    if overlap_rs > p.tolerance:
+        raise RelaxationError(
+            f"{result.engine}: largest overlap in {DUMP_NAME} is {overlap_rs:.4g} r_S by granopack's own check, "
+            f"above the tolerance {p.tolerance:g} r_S",
+            **common,
+        )
+    return dataclasses.replace(result, phi=phi, max_overlap_rs=overlap_rs)
