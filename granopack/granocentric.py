@@ -307,9 +307,6 @@ class Empirical(_Gaps):
         return f"Empirical(<{self.samples.size} gaps, mean {self.mean:.6g}>{cut})"
 
 
-GAP_FAMILIES = ("delta", "exponential", "contact", "empirical")
-
-
 def gaps_from_spec(family: str, *params: float) -> _Gaps:
     """A gap distribution from a family name and its parameters.
 
