@@ -1,0 +1,90 @@
+"""`granopack run`: generate a packing with LAMMPS or YADE, check it, analyse it and store it."""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from ._common import add_json_flag, number, print_json, print_table
+from .render import add_parameter_arguments, parameters_from
+
+#: The keys of `granopack run --json` required by the issue, then extras.
+JSON_KEYS = ("phi_global", "max_overlap_rs", "phi_mean", "phi_var", "s_mean_rs", "n_particles", "engine", "wall_s")
+
+#: The analysis file written into the run folder.
+STORE_NAME = "packing.h5"
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser(
+        "run",
+        help="grow a packing with LAMMPS or YADE, check and analyse it, store it in a run folder",
+        description="Render the Lubachevsky-Stillinger input, run the engine in the run folder (input, "
+        "log, final.dump), check final.dump with granopack's own KD-tree (global phi, largest overlap), "
+        "tessellate it and write packing.h5. Prints phi, the largest overlap / r_S, phi_mean, phi_var "
+        "and s_mean / r_S. An engine failure (exit code, ERROR line, lost atoms, timeout, relaxation "
+        "short of the tolerance) exits 1 with the tail of the engine's log.",
+    )
+    add_parameter_arguments(p, required=True)
+    p.add_argument("--timeout", type=number(float, 0.0, 7 * 86400.0, lo_open=True), default=3600.0, metavar="SEC",
+                   help="wall-clock limit of the engine run, in seconds (default 3600)")
+    p.add_argument("--np", type=number(int, 1, 256), default=1, metavar="K",
+                   help="MPI ranks for LAMMPS (default 1, the reproducible choice)")
+    p.add_argument("-o", "--output", metavar="DIR", default=None,
+                   help="run folder (default results/<engine>-n<N>-phi<PHI>-mu<MU>-seed<K>)")
+    add_json_flag(p)
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from .. import runners
+    from ..stats import measure, pool
+    from ..store import write_analysis
+
+    start = time.perf_counter()
+    params = parameters_from(args)
+    folder = Path(args.output) if args.output else Path(
+        "results", f"{args.engine}-n{params.n}-phi{params.phi:g}-mu{params.mu:g}-seed{params.seed}"
+    )
+    try:
+        result = runners.run(args.engine, params, folder, np=args.np, timeout=args.timeout,
+                             template_dir=args.template_dir)
+    except runners.EngineNotFoundError as exc:
+        print(f"granopack run: error: {exc.reason}", file=sys.stderr)
+        return 2
+    except runners.EngineError as exc:
+        print(f"granopack run: error: {exc}", file=sys.stderr)
+        return 1
+    analysis_start = time.perf_counter()
+    pooled = pool([measure(result.packing())])
+    write_analysis(result.run_dir / STORE_NAME, pooled, parameters={
+        "generator": "granopack run", "engine": result.engine, "growth": params.to_dict(),
+        "max_overlap_rs": result.max_overlap_rs, "phi_global": result.phi,
+    })
+    summary = pooled.summary()
+    end = time.perf_counter()
+    out = {
+        "phi_global": result.phi,
+        "max_overlap_rs": result.max_overlap_rs,
+        "phi_mean": summary["phi_mean"],
+        "phi_var": summary["phi_var"],
+        "s_mean_rs": summary["s_mean_rs"],
+        "n_particles": params.n,
+        "engine": result.engine,
+        "wall_s": end - start,
+        "engine_s": result.wall_s,
+        "analysis_s": end - analysis_start,
+        "run_dir": str(result.run_dir),
+    }
+    if args.json:
+        print_json(out)
+    else:
+        print_table([
+            ("engine", out["engine"]), ("particles", out["n_particles"]),
+            ("phi (global)", out["phi_global"]), ("largest overlap / r_S", out["max_overlap_rs"]),
+            ("phi_mean (φ̄)", out["phi_mean"]), ("phi_var (σ²)", out["phi_var"]),
+            ("s_mean / r_S", out["s_mean_rs"]), ("wall time / s", out["wall_s"]),
+            ("engine time / s", out["engine_s"]), ("run folder", out["run_dir"]),
+        ])
+    return 0
