@@ -150,7 +150,7 @@ class GrowthParameters:
         Time step in units of τ, in (0, 0.5] (default 0.1).
     tolerance : float
         Relaxation ends when the largest overlap r_i + r_j − d_ij is below ``tolerance × r_S``
-        (r_S the smallest radius); in (0, 0.5], default 1e-3.
+        (r_S the smallest radius of the disks); in (0, 0.5], default 1e-3.
     relax_steps : int
         Most relaxation steps before the run is declared failed, 1 ... 10⁹ (default 100 000).
     check_every : int
@@ -232,13 +232,14 @@ class GrowthParameters:
 
     @property
     def r_small(self) -> float:
-        """r_S, the smallest radius of the distribution: the unit of overlaps and gaps."""
-        return min(self.radii)
+        """r_S, the smallest radius of the disks (species with a count of 0 aside): the unit of
+        overlaps and gaps, as in :mod:`granopack.stats`."""
+        return min(r for r, k in zip(self.radii, self.counts) if k > 0)
 
     @property
     def r_large(self) -> float:
-        """The largest radius of the distribution."""
-        return max(self.radii)
+        """The largest radius of the disks (species with a count of 0 aside)."""
+        return max(r for r, k in zip(self.radii, self.counts) if k > 0)
 
     @property
     def disk_area(self) -> float:

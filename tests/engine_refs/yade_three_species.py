@@ -1,0 +1,185 @@
+# YADE script: yade -n -x script.py (YADE 2023.02a)
+# Lubachevsky-Stillinger growth of 400 disks in a periodic square box, rendered by granopack
+# from validated parameters (granopack.engines.GrowthParameters). Lengths are in the unit of the
+# radii; time in tau = sqrt(m_S / k_n) (m_S: mass of a small disk, k_n: small-small stiffness).
+#
+#   species (radius: count)  1.0: 200, 1.4: 200, 0.7: 0
+#   target area fraction     0.8
+#   box edge L               48.215957562371884
+#   friction mu              0.0
+#   damping eta (1/tau)      1.5
+#   growth                   5000 steps of 0.05 tau, from 0.001 of the final radii
+#   overlap tolerance        0.0001 r_S = 0.0001, checked every 100 steps, at most 100000 steps
+#   seed                     12
+
+import math
+import random
+import sys
+
+from yade import O, utils
+from yade.minieigenHP import Matrix3
+from yade.wrapper import (
+    Bo1_Sphere_Aabb, ForceResetter, FrictMat, Ig2_Sphere_Sphere_ScGeom, InsertionSortCollider,
+    InteractionLoop, Ip2_FrictMat_FrictMat_FrictPhys, Law2_ScGeom_FrictPhys_CundallStrack,
+    LinearDragEngine, NewtonIntegrator, PyRunner,
+)
+
+# --- setup: units with m_S = 1 and k_n(S, S) = 1, so that tau = 1 --------------------------
+COUNTS = (200, 200, 0)
+RADII = (1.0, 1.4, 0.7)
+MASSES = (1.0, 2.7439999999999993, 0.3429999999999999)  # in units of m_S: spheres, 4/3 pi r^3 rho
+DRAG_NU = (0.07957747154594767, 0.1559718442300574, 0.03899296105751435)  # LinearDragEngine nu at the final radii
+L = 48.215957562371884
+H = 11.2  # periodic in z too: the disks sit in the plane z = H / 2
+SEED = 12
+GROWTH_STEPS = 5000
+S0 = 0.001
+TOLERANCE = 0.0001  # length units: 0.0001 r_S
+R_SMALL = 1.0
+CHECK_EVERY = 100
+RELAX_STEPS = 100000
+THERMO_EVERY = 500
+DUMP_EVERY = 250
+
+
+def report(text):
+    print(text, flush=True)
+
+
+O.periodic = True
+O.cell.hSize = Matrix3(L, 0, 0, 0, L, 0, 0, 0, H)
+O.dt = 0.05
+
+# --- particles: random insertion at the final size (final masses), exact counts per species
+# (created tiny and grown by radius alone, YADE's spheres explode and the run hangs) ---------
+material = O.materials.append(
+    FrictMat(young=1.0, poisson=0.2857142857142857, frictionAngle=0.0, density=0.238732414637843)
+)
+rng = random.Random(SEED)
+SPECIES = []
+for k, (count, radius) in enumerate(zip(COUNTS, RADII)):
+    for _ in range(count):
+        x, y = L * rng.random(), L * rng.random()
+        body = utils.sphere((x, y, 0.5 * H), radius=radius, material=material)
+        body.state.blockedDOFs = "zXY"  # in-plane motion, rotation about z only
+        O.bodies.append(body)
+        SPECIES.append(k)
+
+# --- contacts: normal spring k_n = 2 E r_i r_j / (r_i + r_j), tangential spring 2/7 k_n with
+# Coulomb friction mu, no contact damping; a global drag -eta m_k v / tau takes the energy out.
+# The collider does not see radius growth (bounds refresh only when bodies move): bounds are
+# enlarged by 1 / scale, so they always have the final size, plus a Verlet distance.
+bounds = Bo1_Sphere_Aabb(aabbEnlargeFactor=1.0 / S0)
+drags = [
+    LinearDragEngine(ids=[i for i, s in enumerate(SPECIES) if s == k], nu=DRAG_NU[k] / S0)
+    for k in range(len(RADII))
+]
+O.engines = [
+    ForceResetter(),
+    InsertionSortCollider([bounds], verletDist=0.3, targetInterv=-1),
+    InteractionLoop(
+        [Ig2_Sphere_Sphere_ScGeom()],
+        [Ip2_FrictMat_FrictMat_FrictPhys()],
+        [Law2_ScGeom_FrictPhys_CundallStrack()],
+    ),
+    *drags,
+    NewtonIntegrator(damping=0.0, gravity=(0, 0, 0)),
+    PyRunner(command="step()", iterPeriod=1),
+]
+
+
+def max_overlap():
+    """Largest r_i + r_j - d_ij over every pair the collider knows, from current positions."""
+    cell = O.cell.hSize
+    worst = 0.0
+    for contact in O.interactions.all(onlyReal=False):
+        a, b = O.bodies[contact.id1], O.bodies[contact.id2]
+        d = (b.state.pos + cell * contact.cellDist - a.state.pos).norm()
+        worst = max(worst, a.shape.radius + b.shape.radius - d)
+    return worst
+
+
+def area_fraction():
+    return math.pi * sum(b.shape.radius ** 2 for b in O.bodies) / (L * L)
+
+
+def write_dump(name):
+    """The packing in LAMMPS dump format, sorted by id, full precision, wrapped into [0, L)."""
+    lines = [
+        "ITEM: TIMESTEP", "%d" % O.iter, "ITEM: NUMBER OF ATOMS", "%d" % len(O.bodies),
+        "ITEM: BOX BOUNDS pp pp pp", "0 %.17g" % L, "0 %.17g" % L, "-0.5 0.5",
+        "ITEM: ATOMS id type x y z radius",
+    ]
+    for body, k in zip(O.bodies, SPECIES):
+        pos = body.state.pos
+        x, y = pos[0] % L, pos[1] % L
+        x, y = (0.0 if x >= L else x), (0.0 if y >= L else y)
+        lines.append("%d %d %.17g %.17g %.17g %.17g" % (body.id + 1, k + 1, x, y, pos[2] - 0.5 * H, body.shape.radius))
+    with open(name, "a" if name == "traj.dump" else "w") as out:
+        out.write("\n".join(lines) + "\n")
+
+
+state = {"scale": S0, "phase": "growth", "overlap": None, "failed": None}
+
+
+def exploded():
+    """A numerical explosion makes YADE hang without an error: catch it while it is early."""
+    energy = utils.kineticEnergy()
+    if not math.isfinite(energy) or energy > 1e6 * len(O.bodies) * R_SMALL ** 2:
+        state["failed"] = "kinetic energy %r: numerical explosion at step %d" % (energy, O.iter)
+        O.pause()
+        return True
+    return False
+
+# --- growth: every radius linear in time, from S0 of its final value to the final value at
+# step GROWTH_STEPS (growParticles scales radii and the stiffness of existing contacts) ------
+def step():
+    n = O.iter + 1  # this runner is the last engine of step n
+    if state["phase"] == "growth":
+        target = S0 + (1.0 - S0) * min(n, GROWTH_STEPS) / GROWTH_STEPS
+        utils.growParticles(target / state["scale"], updateMass=False)
+        state["scale"] = target
+        bounds.aabbEnlargeFactor = 1.0 / target
+        for k, drag in enumerate(drags):
+            drag.nu = DRAG_NU[k] / target  # drag -6 pi nu r v stays -eta m_k v / tau
+        if DUMP_EVERY and n % DUMP_EVERY == 0:
+            write_dump("traj.dump")
+        if n % THERMO_EVERY == 0:
+            report("step %d scale %.6g phi %.10g ke %.6g" % (n, target, area_fraction(), utils.kineticEnergy()))
+        if n % CHECK_EVERY == 0:
+            exploded()
+    elif n % CHECK_EVERY == 0 and not exploded():
+        state["overlap"] = max_overlap()
+        if n % THERMO_EVERY == 0:
+            report("step %d max_overlap_rs %.10g ke %.6g" % (n, state["overlap"] / R_SMALL, utils.kineticEnergy()))
+        if state["overlap"] < TOLERANCE:
+            O.pause()
+
+
+utils.growParticles(S0, updateMass=False)  # shrink (masses stay final), then grow
+# O.run must be followed by O.wait() under yade -x (else exit 134)
+O.run(GROWTH_STEPS, True)
+if state["failed"]:
+    report("ERROR: " + state["failed"])
+    sys.exit(3)
+for body, k in zip(O.bodies, SPECIES):  # exact final radii: the product of growth factors is not
+    body.shape.radius = RADII[k]
+state["scale"] = 1.0
+bounds.aabbEnlargeFactor = 1.0
+for k, drag in enumerate(drags):
+    drag.nu = DRAG_NU[k]
+report("GRANOPACK growth steps=%d phi=%.17g max_overlap_rs=%.10g" % (O.iter, area_fraction(), max_overlap() / R_SMALL))
+
+# --- relaxation at the final radii, until the largest overlap is below the tolerance ------
+state["phase"] = "relax"
+O.run(RELAX_STEPS, True)
+if state["failed"]:
+    report("ERROR: " + state["failed"])
+    sys.exit(3)
+final_overlap = max_overlap()
+report("GRANOPACK relax steps=%d max_overlap_rs=%.10g converged=%d"
+       % (O.iter - GROWTH_STEPS, final_overlap / R_SMALL, final_overlap < TOLERANCE))
+
+# --- output: the final packing in LAMMPS dump format -------------------------------------
+write_dump("final.dump")
+report("GRANOPACK done steps=%d n=%d phi=%.17g" % (O.iter, len(O.bodies), area_fraction()))
