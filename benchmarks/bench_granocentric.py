@@ -85,6 +85,7 @@ def main() -> None:
         row["scaling_2cores"] = row["jobs2"] / row["jobs1"]
         rows.append(row)
     meta = {"samples": args.samples, "repeat": args.repeat, "cpu_count": os.cpu_count(),
+            "loadavg_1min_after": round(os.getloadavg()[0], 2),
             "python": platform.python_version(), "numpy": np.__version__, "machine": platform.machine()}
     if args.json:
         print(json.dumps({"meta": meta, "rows": rows}))
