@@ -1196,6 +1196,8 @@ def read_packings(path, *, format: str = "auto", radius_column: str | None = Non
                                 length_unit=length_unit, truncated=truncated, backend=backend)
     if radius_column is not None or radius_map is not None:
         raise InputError(f"{os.fspath(path)} is a {kind} file: radius_column/radius_map apply to LAMMPS dumps only")
+    if backend != "native":
+        raise InputError(f"{os.fspath(path)} is a {kind} file: backend={backend!r} applies to LAMMPS dumps only")
     if kind == "yade":
         sel = _frame_selector(frames)
         return (p for k, p in enumerate(read_yade_text(path, length_unit=length_unit)) if k in range(1)[sel.slice])

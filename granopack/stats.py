@@ -596,6 +596,7 @@ def measure_many(packings: Iterable[Packing], *, region: Region | None = None, j
     if progress:
         from tqdm import tqdm
 
+        tqdm.monitor_interval = 0  # no monitor thread: worker processes are forked
         bar = tqdm(total=total, unit="frame", desc="analyze", leave=False)
     try:
         if jobs == 1:

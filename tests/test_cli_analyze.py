@@ -235,3 +235,10 @@ def test_benchmark_10k_disks_100_frames(tmp_path):
     assert results[1].n_frames == results[2].n_frames == 100
     assert results[1].n_particles == 10**6
     np.testing.assert_allclose(results[2].phi, results[1].phi, rtol=1e-12)
+
+
+def test_mdanalysis_backend_through_the_cli(tmp_path, capsys):
+    dump = hex_dump(tmp_path / "hex.dump", gaps=(0.0, 0.3))
+    native, _ = run_json(capsys, dump)
+    mda, _ = run_json(capsys, dump, "--backend", "mdanalysis")
+    assert mda == pytest.approx(native, rel=1e-12)

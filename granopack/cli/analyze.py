@@ -48,6 +48,9 @@ def add_parser(sub) -> None:
                    help="count only particles whose whole cell lies in the central FRACTION of the box area "
                    "(the paper keeps inner=0.2 of its bounded packings; default: every particle)")
     p.add_argument("--format", choices=FORMATS, default="auto", help="input format (default: from the first line)")
+    p.add_argument("--backend", choices=("native", "mdanalysis"), default="native",
+                   help="LAMMPS dump parser: granopack's NumPy reader (default) or MDAnalysis' LAMMPSDUMP "
+                   "reader (slower; needs the same atom count and coordinate columns in every frame)")
     p.add_argument("--length-unit", metavar="UNIT", help="length unit of the inputs, recorded in the output "
                    "(LAMMPS dumps with 'ITEM: UNITS' say it themselves)")
     p.add_argument("--plot", metavar="DIR", help="write P(phi) (with P_L and P_S) and P(s) as PNGs into DIR")
@@ -114,7 +117,8 @@ def run(args: argparse.Namespace) -> int:
     def packings():
         for name in args.inputs:
             yield from read_packings(name, format=args.format, radius_column=args.radius_column,
-                                     radius_map=args.radius_map, frames=args.frames, length_unit=args.length_unit)
+                                     radius_map=args.radius_map, frames=args.frames, length_unit=args.length_unit,
+                                     backend=args.backend)
 
     with _one_line_warnings():
         try:
@@ -135,7 +139,7 @@ def run(args: argparse.Namespace) -> int:
             "inputs": list(args.inputs), "format": args.format, "radius_column": args.radius_column,
             "radius_map": {str(k): v for k, v in (args.radius_map or {}).items()} or None,
             "frames": _slice_text(args.frames), "region": None if args.region is None else str(args.region),
-            "length_unit": args.length_unit,
+            "length_unit": args.length_unit, "backend": args.backend,
         }
         write_analysis(args.output, pooled, parameters=parameters, hashes=hashes)
     if args.plot is not None:
