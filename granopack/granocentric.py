@@ -284,6 +284,26 @@ class Empirical(_Gaps):
         self.samples = s
         self.cut = cut
 
+    @classmethod
+    def from_stats(cls, pooled, *, cut: bool = False, negative: str = "error") -> "Empirical":
+        """P^exp (or P^exp,cut) of an analysed packing.
+
+        Parameters
+        ----------
+        pooled : granopack.stats.PooledStats or FrameStats
+            Anything with ``gaps`` ((M,) float, length unit) and ``r_small`` (r_S) attributes,
+            e.g. ``granopack.stats.analyze(...)`` or ``read_analysis(path).pooled``.
+        cut : bool
+            Keep only s < r_S.
+        negative : {"error", "clip", "drop"}
+        """
+        try:
+            gaps, r_small = pooled.gaps, float(pooled.r_small)
+        except AttributeError:
+            raise InputError(f"Empirical.from_stats needs an object with gaps and r_small (PooledStats), "
+                             f"got {type(pooled).__name__}") from None
+        return cls(gaps, cut=r_small if cut else None, negative=negative)
+
     @property
     def label(self) -> str:  # noqa: D102
         return "P^exp" if self.cut is None else "P^exp,cut"

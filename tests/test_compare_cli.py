@@ -169,3 +169,20 @@ def test_compare_refuses_negative_gaps_by_default(capsys, random_file):
     assert main(["compare", str(random_file)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "run 0" in err and "--negative-gaps" in err
+
+
+def test_empirical_from_an_analysed_packing():
+    from granopack.granocentric import Empirical, simulate
+    from granopack.io import Packing
+    from granopack.stats import analyze
+
+    pos, rad, box = hexagonal_lattice(6, 6, radius=1.0, gap=0.3)
+    pooled = analyze([Packing(positions=pos, radii=rad, types=np.ones(36, int), ids=np.arange(1, 37), box=box)])
+    for cut in (False, True):
+        emp = Empirical.from_stats(pooled, cut=cut)
+        assert emp.samples.size == 108 and emp.mean == pytest.approx(0.3, rel=1e-12)
+        assert emp.cut == (1.0 if cut else None)
+        res = simulate(emp, radii=[1.0], samples=300, seed=0)
+        assert np.allclose(res.phi, mono_phi(1.0, 0.3)[1], rtol=1e-12)
+    with pytest.raises(Exception, match=r"needs an object with gaps and r_small"):
+        Empirical.from_stats(object())
