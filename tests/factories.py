@@ -111,18 +111,20 @@ timestep 0.001
 compute rad all property/atom radius
 variable r atom c_rad
 compute vor all voronoi/atom radius v_r
-dump d all custom {every} moving.dump {columns}
-dump_modify d format float %.17g sort id
+dump d all custom {every} {dump_file} {columns}
+dump_modify d format float %.17g sort id {modify}
 run {steps}
 """
 
 
 def lammps_moving_dump(tmp_path: Path, *, n=300, phi=0.72, seed=1, columns="id type x y z radius c_vor[1]",
-                       every=40, steps=120, boundary="p p p", radii=(0.43, 0.29)):
+                       every=40, steps=120, boundary="p p p", radii=(0.43, 0.29), dump_file="moving.dump",
+                       modify=""):
     """Run the real `lmp` on a seeded bidisperse packing that moves for a few steps.
 
     Returns the dump path (frames every `every` steps, `columns` as given, floats at
-    %.17g), and the box length. `c_vor[1]` is LAMMPS' own Laguerre cell area (× lz = 1) from
+    %.17g, `modify` appended to its dump_modify, gzip-compressed if `dump_file` ends in .gz),
+    and the box length. `c_vor[1]` is LAMMPS' own Laguerre cell area (× lz = 1) from
     voro++ (`compute voronoi/atom radius`).
     """
     from granopack.synthetic import bidisperse_disks
@@ -138,8 +140,8 @@ def lammps_moving_dump(tmp_path: Path, *, n=300, phi=0.72, seed=1, columns="id t
         f"0 {length!r} ylo yhi\n-0.5 0.5 zlo zhi\n\nAtoms # sphere\n\n{rows}"
     )
     script = LAMMPS_MOVING.format(boundary=boundary, cutoff=max(10.0, length / 4), seed=seed, every=every,
-                                  steps=steps, columns=columns)
+                                  steps=steps, columns=columns, dump_file=dump_file, modify=modify)
     (tmp_path / "in.moving").write_text(script)
     subprocess.run(["lmp", "-in", "in.moving", "-log", "none", "-screen", "none"], cwd=tmp_path, check=True,
                    timeout=120)
-    return tmp_path / "moving.dump", length
+    return tmp_path / dump_file, length

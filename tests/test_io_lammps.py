@@ -256,3 +256,15 @@ def test_gzip_multiframe_written_here(tmp_path, rng):
     with gzip.open(f, "wt") as fh:
         fh.write("".join(frames))
     assert [p.timestep for p in read_lammps_dump(f, frames=slice(-2, None))] == [3, 4]
+
+
+@needs_lmp
+def test_real_gzip_dump_with_units_and_time_items(tmp_path):
+    path, length = lammps_moving_dump(tmp_path, n=100, steps=80, dump_file="moving.dump.gz",
+                                      columns="id type x y z radius", modify="units yes time yes")
+    assert path.read_bytes()[:2] == b"\x1f\x8b"
+    frames = list(read_lammps_dump(path))
+    assert [p.timestep for p in frames] == [0, 40, 80]
+    assert all(p.source["length_unit"] == "sigma" for p in frames)  # 'units lj'
+    assert frames[0].box.hi == (length, length)
+    assert sorted(set(frames[0].radii.tolist())) == [0.29, 0.43]
