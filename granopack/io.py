@@ -327,8 +327,12 @@ class _Truncated(Exception):
         self.reason = reason
 
 
-def _lammps_frames(lines: _Lines, *, parse: bool):
-    """Yield ``(_Frame, atom_lines or None)`` for each frame; raise _Truncated at a short end."""
+def _lammps_frames(lines: _Lines, *, parse: bool, units: str | None = None):
+    """Yield ``(_Frame, atom_lines or None)`` for each frame; raise _Truncated at a short end.
+
+    ``ITEM: UNITS`` is written in the first frame only: later frames inherit it (`units` is the
+    value for a scan that starts past the first frame).
+    """
     index = 0
     pending = lines.readline()
     while True:
@@ -336,7 +340,7 @@ def _lammps_frames(lines: _Lines, *, parse: bool):
             pending = lines.readline()
         if not pending:
             return
-        frame = _Frame(index=index, line=lines.line, offset=lines.tell() - len(pending))
+        frame = _Frame(index=index, line=lines.line, offset=lines.tell() - len(pending), units=units)
         src = {"file": lines.name, "frame": index}
         item = pending
         while True:
@@ -379,6 +383,7 @@ def _lammps_frames(lines: _Lines, *, parse: bool):
             raise InputError(
                 f"{_where(src, lines.line)}the frame has more atom lines than 'ITEM: NUMBER OF ATOMS' = {n}"
             )
+        units = frame.units
         yield frame, body if parse else None
         index += 1
 
@@ -530,11 +535,11 @@ def read_lammps_dump(
 
 def _lammps_random_access(lines, indices, radius_column, radius_map, length_unit, mda):
     """Frames in any order (a negative step): index the file once, then seek to each frame."""
-    index = [(f.offset, f.line) for f, _ in _complete(_lammps_frames(lines, parse=False), "quiet", lines.name)]
+    index = [(f.offset, f.line, f.units) for f, _ in _complete(_lammps_frames(lines, parse=False), "quiet", lines.name)]
     for k in indices:
-        offset, line = index[k]
+        offset, line, units = index[k]
         lines.seek(offset, line - 1)
-        frame, body = next(_lammps_frames(lines, parse=mda is None))
+        frame, body = next(_lammps_frames(lines, parse=mda is None, units=units))
         frame.index = int(k)
         yield _lammps_packing(lines.name, frame, body, radius_column, radius_map, length_unit, mda)
 

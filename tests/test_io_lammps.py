@@ -268,3 +268,4 @@ def test_real_gzip_dump_with_units_and_time_items(tmp_path):
     assert all(p.source["length_unit"] == "sigma" for p in frames)  # 'units lj'
     assert frames[0].box.hi == (length, length)
     assert sorted(set(frames[0].radii.tolist())) == [0.29, 0.43]
+    assert [p.source["length_unit"] for p in read_lammps_dump(path, frames=slice(None, None, -1))] == ["sigma"] * 3
