@@ -670,7 +670,8 @@ def _chunk(seed_seq, m, radii, cdf, gaps, block, redistribute, construction):
         a *= a
         rounds.append((rows, theta, a))
         k = np.count_nonzero(accepted, axis=0)
-        new_tot = tot_act + theta.sum(axis=0)
+        # the sum at the last accepted neighbour: the very number the acceptance tested
+        new_tot = np.where(k > 0, cum[np.maximum(k - 1, 0), np.arange(a_rows)], tot_act)
         total[rows] = new_tot
         count[rows] += k
         more = k == block  # accepted the whole block: extend this row with another block
