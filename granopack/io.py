@@ -506,7 +506,12 @@ def read_lammps_dump(
     if backend not in ("native", "mdanalysis"):
         raise InputError(f"backend={backend!r} is not a valid option. Please choose one of 'native', 'mdanalysis'")
     wanted = _frame_selector(frames)
-    name = os.fspath(path)
+    # options are checked now; the file is opened on the first frame asked for
+    return _read_lammps_dump(os.fspath(path), radius_column, radius_map, wanted, length_unit, truncated, backend)
+
+
+def _read_lammps_dump(name, radius_column, radius_map, wanted, length_unit, truncated, backend):
+    path = name
     with _Lines(path) as lines:
         if lines.empty:
             raise InputError(f"{name} is empty; expected a LAMMPS dump")

@@ -269,3 +269,10 @@ def test_real_gzip_dump_with_units_and_time_items(tmp_path):
     assert frames[0].box.hi == (length, length)
     assert sorted(set(frames[0].radii.tolist())) == [0.29, 0.43]
     assert [p.source["length_unit"] for p in read_lammps_dump(path, frames=slice(None, None, -1))] == ["sigma"] * 3
+
+
+def test_bad_options_are_refused_at_the_call_not_at_the_first_frame():
+    with pytest.raises(InputError, match="truncated='skip' is not a valid option"):
+        read_lammps_dump(SQUARE4, truncated="skip")
+    with pytest.raises(InputError, match="frames step must not be 0"):
+        read_lammps_dump(SQUARE4, frames=slice(None, None, 0))
