@@ -17,8 +17,9 @@ def print_json(obj: Any) -> None:
     print(json.dumps(_finite(obj), sort_keys=True))
 
 
-def print_table(rows: list[tuple[str, Any]], file=sys.stdout) -> None:
-    """A two-column table: label, value (floats with 6 significant digits)."""
+def print_table(rows: list[tuple[str, Any]], file=None) -> None:
+    """A two-column table on `file` (default stdout): label, value (floats to 6 digits)."""
+    file = sys.stdout if file is None else file
     width = max(len(label) for label, _ in rows)
     for label, value in rows:
         text = f"{value:.6g}" if isinstance(value, float) else str(value)
