@@ -146,8 +146,7 @@ def step():
             write_dump("traj.dump")
         if n % THERMO_EVERY == 0:
             report("step %d scale %.6g phi %.10g ke %.6g" % (n, target, area_fraction(), utils.kineticEnergy()))
-        if n % CHECK_EVERY == 0:
-            exploded()
+        exploded()  # every step: one C++ loop, and the next collider pass would hang on NaN
     elif n % CHECK_EVERY == 0 and not exploded():
         state["overlap"] = max_overlap()
         if n % THERMO_EVERY == 0:
