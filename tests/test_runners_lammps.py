@@ -75,6 +75,19 @@ def test_same_seed_gives_identical_output_and_another_seed_does_not(tmp_path):
     assert a.dump_path.read_bytes() != c.dump_path.read_bytes()
 
 
+def test_growth_trajectory_is_read_back_and_radii_grow_linearly(tmp_path):
+    from granopack.io import read_lammps_dump
+
+    params = GrowthParameters(n=200, phi=0.742, seed=4, growth_steps=3000, dump_every=1000)
+    result = run_lammps(params, tmp_path)
+    frames = list(read_lammps_dump(result.run_dir / "traj.dump", radius_column="radius"))
+    assert [f.timestep for f in frames] == [0, 1000, 2000, 3000]
+    final = result.packing()
+    for f in frames:
+        scale = 1e-3 + (1 - 1e-3) * f.timestep / 3000
+        np.testing.assert_allclose(f.radii, final.radii * scale, rtol=1e-9)
+
+
 def test_two_mpi_ranks(tmp_path):
     params = GrowthParameters(n=400, phi=0.742, seed=2, growth_steps=5000)
     result = run_lammps(params, tmp_path, np=2)

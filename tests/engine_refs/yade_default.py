@@ -103,10 +103,10 @@ def area_fraction():
     return math.pi * sum(b.shape.radius ** 2 for b in O.bodies) / (L * L)
 
 
-def write_dump(name):
-    """The packing in LAMMPS dump format, sorted by id, full precision, wrapped into [0, L)."""
+def write_dump(name, step):
+    """The packing after `step` in LAMMPS dump format, sorted by id, full precision, in [0, L)."""
     lines = [
-        "ITEM: TIMESTEP", "%d" % O.iter, "ITEM: NUMBER OF ATOMS", "%d" % len(O.bodies),
+        "ITEM: TIMESTEP", "%d" % step, "ITEM: NUMBER OF ATOMS", "%d" % len(O.bodies),
         "ITEM: BOX BOUNDS pp pp pp", "0 %.17g" % L, "0 %.17g" % L, "-0.5 0.5",
         "ITEM: ATOMS id type x y z radius",
     ]
@@ -143,7 +143,7 @@ def step():
         for k, drag in enumerate(drags):
             drag.nu = DRAG_NU[k] / target  # drag -6 pi nu r v stays -eta m_k v / tau
         if DUMP_EVERY and n % DUMP_EVERY == 0:
-            write_dump("traj.dump")
+            write_dump("traj.dump", n)
         if n % THERMO_EVERY == 0:
             report("step %d scale %.6g phi %.10g ke %.6g" % (n, target, area_fraction(), utils.kineticEnergy()))
         exploded()  # every step: one C++ loop, and the next collider pass would hang on NaN
@@ -156,6 +156,8 @@ def step():
 
 
 utils.growParticles(S0, updateMass=False)  # shrink (masses stay final), then grow
+if DUMP_EVERY:
+    write_dump("traj.dump", 0)  # as LAMMPS's dump, the trajectory starts at step 0
 # O.run must be followed by O.wait() under yade -x (else exit 134)
 O.run(GROWTH_STEPS, True)
 if state["failed"]:
@@ -180,5 +182,5 @@ report("GRANOPACK relax steps=%d max_overlap_rs=%.10g converged=%d"
        % (O.iter - GROWTH_STEPS, final_overlap / R_SMALL, final_overlap < TOLERANCE))
 
 # --- output: the final packing in LAMMPS dump format -------------------------------------
-write_dump("final.dump")
+write_dump("final.dump", O.iter)
 report("GRANOPACK done steps=%d n=%d phi=%.17g" % (O.iter, len(O.bodies), area_fraction()))
