@@ -38,7 +38,8 @@ def add_parameter_arguments(p: argparse.ArgumentParser, *, required: bool) -> No
     p.add_argument("--radii", type=_numbers, default=None, metavar="R1,R2,...",
                    help="radii of the discrete size distribution (default 43,29)")
     p.add_argument("--weights", type=_numbers, default=None, metavar="W1,W2,...",
-                   help="relative number weights of the radii (default 1,2)")
+                   help="relative number weights of the radii (default 1,2 with the default radii, "
+                   "equal weights with --radii)")
     p.add_argument("--growth-steps", type=number(int), default=20_000, metavar="S",
                    help="duration of the growth, in time steps (default 20000)")
     p.add_argument("--timestep", type=number(float), default=0.1, metavar="DT",
@@ -65,7 +66,7 @@ def parameters_from(args: argparse.Namespace) -> GrowthParameters:
         extra["radii"] = args.radii
     if args.weights is not None:
         extra["weights"] = args.weights
-    elif args.radii is not None and len(args.radii) != 2:
+    elif args.radii is not None:  # the paper's 1 : 2 goes with the paper's radii only
         extra["weights"] = (1.0,) * len(args.radii)
     return GrowthParameters(
         n=args.n, phi=args.phi, mu=args.mu, eta=args.eta, seed=args.seed,

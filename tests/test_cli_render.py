@@ -1,0 +1,69 @@
+"""`granopack render`: prints the input `granopack run` would write; user mistakes exit 2 in one line."""
+import pytest
+
+from granopack.cli import main
+from granopack.engines import GrowthParameters, render
+
+
+@pytest.mark.parametrize("engine", ["lammps", "yade"])
+def test_render_with_defaults_prints_the_acceptance_input(engine, capsys):
+    assert main(["render", "--engine", engine]) == 0
+    assert capsys.readouterr().out == render(GrowthParameters(n=10_000, phi=0.742, mu=0.5, seed=0), engine)
+
+
+def test_every_parameter_reaches_the_parameter_object(capsys):
+    argv = ["render", "--engine", "lammps", "--n", "500", "--phi", "0.8", "--mu", "0.1", "--seed", "9",
+            "--eta", "0.7", "--radii", "1.4,1", "--weights", "1,1", "--growth-steps", "5000", "--timestep", "0.05",
+            "--tolerance", "1e-4", "--relax-steps", "777", "--check-every", "10", "--dump-every", "50",
+            "--thermo-every", "100"]
+    assert main(argv) == 0
+    expected = GrowthParameters(n=500, phi=0.8, mu=0.1, seed=9, eta=0.7, radii=(1.4, 1.0), weights=(1.0, 1.0),
+                                growth_steps=5000, timestep=0.05, tolerance=1e-4, relax_steps=777,
+                                check_every=10, dump_every=50, thermo_every=100)
+    assert capsys.readouterr().out == render(expected, "lammps")
+
+
+def test_radii_without_weights_are_equally_likely(capsys):
+    assert main(["render", "--engine", "yade", "--radii", "3,2,1", "--n", "300"]) == 0
+    assert "COUNTS = (100, 100, 100)" in capsys.readouterr().out
+    assert main(["render", "--engine", "yade", "--radii", "43,29", "--n", "300"]) == 0
+    assert "COUNTS = (150, 150)" in capsys.readouterr().out
+    assert main(["render", "--engine", "yade", "--n", "300"]) == 0
+    assert "COUNTS = (100, 200)" in capsys.readouterr().out
+
+
+def test_user_template_folder(tmp_path, capsys):
+    (tmp_path / "yade").mkdir()
+    (tmp_path / "yade" / "script.py.j2").write_text("# n = {{ p.n }}\n")
+    assert main(["render", "--engine", "yade", "--n", "400", "--template-dir", str(tmp_path)]) == 0
+    assert capsys.readouterr().out == "# n = 400\n"
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--seed", "1\nshell rm -rf /"], r"argument --seed: expected an integer, got '1\\nshell rm -rf /'"),
+    (["--n", "1e4"], r"argument --n: expected an integer, got '1e4'"),
+    (["--phi", "0.742\nshell ls"], r"argument --phi: expected a number"),
+    (["--radii", "43,29;rm"], r"argument --radii: expected a number, got '29;rm'"),
+    (["--radii", "43,,29"], r"argument --radii: expected comma-separated numbers"),
+    (["--phi", "0.95"], r"granopack render: error: phi must be in \(0, 0.9\], got 0.95"),
+    (["--n", "10"], r"granopack render: error: n = 10 disks give a box edge"),
+    (["--weights", "1,2,3"], r"error: weights must have one entry per radius: 2 radii, 3 weights"),
+    (["--template-dir", "/nonexistent/templates"], r"template folder '/nonexistent/templates' is not a directory"),
+])
+def test_user_mistakes_exit_2_with_one_line(argv, message, capsys):
+    try:
+        code = main(["render", "--engine", "lammps", *argv])
+    except SystemExit as exc:
+        code = exc.code
+    assert code == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1
+    assert __import__("re").search(message, err), err
+
+
+def test_engine_is_required_and_checked(capsys):
+    for argv in (["render"], ["render", "--engine", "gromacs"]):
+        with pytest.raises(SystemExit) as exc:
+            main(argv)
+        assert exc.value.code == 2
+    assert "invalid choice: 'gromacs'" in capsys.readouterr().err
