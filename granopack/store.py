@@ -7,6 +7,7 @@ never a file that :func:`read_analysis` accepts. Readers refuse files without ``
 """
 from __future__ import annotations
 
+import contextlib
 import datetime as _dt
 import hashlib
 import json
@@ -23,7 +24,8 @@ from .errors import InputError
 from .stats import SUMMARY_KEYS, FrameInfo, PooledStats
 
 __all__ = ["FORMAT", "SCHEMA_VERSION", "Analysis", "Run", "write_analysis", "read_analysis", "read_gaps",
-           "sha256_file"]
+           "sha256_file", "atomic_h5", "PointResult", "write_point", "read_point", "write_campaign",
+           "read_campaign", "CAMPAIGN_FORMAT"]
 
 #: Value of the root attribute ``format``.
 FORMAT = "granopack-analysis"
@@ -129,10 +131,29 @@ def write_analysis(path, pooled: PooledStats, *, parameters: dict | None = None,
     InputError
         If the folder does not exist, `path` is a folder, or it cannot be written.
     """
-    import h5py
-
     if not isinstance(pooled, PooledStats):
         raise InputError(f"write_analysis() takes a PooledStats, got {type(pooled).__name__}")
+    try:
+        params_json = json.dumps(parameters or {}, sort_keys=True)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"analysis parameters are not JSON-serialisable: {exc}") from None
+    with atomic_h5(path) as h5:
+        _write(h5, pooled, params_json, hashes or {})
+
+
+@contextlib.contextmanager
+def atomic_h5(path):
+    """Write an HDF5 file atomically: yields an open h5py.File on a temporary file in the
+    same folder; on success sets the root attribute ``complete`` last, fsyncs, and renames it
+    over `path`. On any error the temporary file is removed and `path` is untouched.
+
+    Raises
+    ------
+    InputError
+        If the folder does not exist, `path` is a folder, or the disk refuses the write.
+    """
+    import h5py
+
     target = os.path.abspath(os.fspath(path))
     folder = os.path.dirname(target)
     if os.path.isdir(target):
@@ -140,17 +161,13 @@ def write_analysis(path, pooled: PooledStats, *, parameters: dict | None = None,
     if not os.path.isdir(folder):
         raise InputError(f"cannot write {os.fspath(path)}: folder {folder} does not exist")
     try:
-        params_json = json.dumps(parameters or {}, sort_keys=True)
-    except (TypeError, ValueError) as exc:
-        raise InputError(f"analysis parameters are not JSON-serialisable: {exc}") from None
-    try:
         fd, tmp = tempfile.mkstemp(prefix=f".{os.path.basename(target)}.", suffix=".tmp", dir=folder)
     except OSError as exc:
         raise InputError(f"cannot write in {folder}: {exc.strerror or exc}") from None
     os.close(fd)
     try:
         with h5py.File(tmp, "w") as h5:
-            _write(h5, pooled, params_json, hashes or {})
+            yield h5
             h5.flush()
             h5.attrs["complete"] = True  # last: a reader accepts nothing without it
         with open(tmp, "rb+") as fh:
@@ -286,45 +303,49 @@ def read_analysis(path) -> Analysis:
     InputError
         For a missing, non-HDF5, foreign, incomplete or damaged file.
     """
-    name = os.fspath(path)
     with _open(path) as h5:
-        try:
-            arrays = {attr: [] for _, attr, _, _ in _PARTICLE_SETS + _PAIR_SETS}
-            infos, runs = [], []
-            k_off = p_off = 0
-            for rname in sorted(h5["runs"]):
-                g = h5["runs"][rname]
-                src_file = _str(g.attrs["source_file"]) or None
-                unit = _str(g.attrs["length_unit"])
-                unit = None if unit == UNKNOWN_UNIT else unit
-                fmt = _str(g.attrs["source_format"]) or None
-                runs.append(Run(file=src_file or "", sha256=_str(g.attrs["source_sha256"]) or None,
-                                size=None if int(g.attrs["source_bytes"]) < 0 else int(g.attrs["source_bytes"]),
-                                format=fmt))
-                for group, sets in (("particles", _PARTICLE_SETS), ("pairs", _PAIR_SETS)):
-                    for fname, attr, _, _ in sets:
-                        arrays[attr].append(g[group][fname][()])
-                for fname in sorted(g["frames"]):
-                    a = g["frames"][fname].attrs
-                    source = {"file": src_file, "frame": None if int(a["frame"]) < 0 else int(a["frame"]),
-                              "length_unit": unit, "format": fmt, "line": int(a["line"]) or None}
-                    ts = int(a["timestep"]) if bool(a["has_timestep"]) else None
-                    source["timestep"] = ts
-                    box = Box(tuple(a["box_lo"].tolist()), tuple(a["box_hi"].tolist()),
-                              tuple(bool(v) for v in a["box_periodic"]))
-                    pk, pp = a["particles"], a["pairs"]
-                    infos.append(FrameInfo(source=source, timestep=ts, box=box, n_atoms=int(a["n_atoms"]),
-                                           n_empty=int(a["n_empty"]), r_small=float(a["r_small"]),
-                                           particles=(int(pk[0]) + k_off, int(pk[1]) + k_off),
-                                           pairs=(int(pp[0]) + p_off, int(pp[1]) + p_off)))
-                k_off += g["particles"]["phi"].shape[0]
-                p_off += g["pairs"]["gap"].shape[0]
-            summary = {k: _scalar(v) for k, v in h5["summary"].attrs.items()}
-            unit = _str(summary.get("length_unit", UNKNOWN_UNIT))
-            parameters = json.loads(_str(h5.attrs.get("parameters", "{}")))
-            version, created = _str(h5.attrs.get("granopack_version", "")), _str(h5.attrs.get("created", ""))
-        except (KeyError, ValueError, TypeError, OSError) as exc:
-            raise InputError(f"{name} is damaged: {exc}; expected the layout of docs/hdf5.md") from None
+        return _analysis_in(h5, os.fspath(path))
+
+
+def _analysis_in(h5, name: str) -> Analysis:
+    """The analysis layout of docs/hdf5.md read from a file's root or any group."""
+    try:
+        arrays = {attr: [] for _, attr, _, _ in _PARTICLE_SETS + _PAIR_SETS}
+        infos, runs = [], []
+        k_off = p_off = 0
+        for rname in sorted(h5["runs"]):
+            g = h5["runs"][rname]
+            src_file = _str(g.attrs["source_file"]) or None
+            unit = _str(g.attrs["length_unit"])
+            unit = None if unit == UNKNOWN_UNIT else unit
+            fmt = _str(g.attrs["source_format"]) or None
+            runs.append(Run(file=src_file or "", sha256=_str(g.attrs["source_sha256"]) or None,
+                            size=None if int(g.attrs["source_bytes"]) < 0 else int(g.attrs["source_bytes"]),
+                            format=fmt))
+            for group, sets in (("particles", _PARTICLE_SETS), ("pairs", _PAIR_SETS)):
+                for fname, attr, _, _ in sets:
+                    arrays[attr].append(g[group][fname][()])
+            for fname in sorted(g["frames"]):
+                a = g["frames"][fname].attrs
+                source = {"file": src_file, "frame": None if int(a["frame"]) < 0 else int(a["frame"]),
+                          "length_unit": unit, "format": fmt, "line": int(a["line"]) or None}
+                ts = int(a["timestep"]) if bool(a["has_timestep"]) else None
+                source["timestep"] = ts
+                box = Box(tuple(a["box_lo"].tolist()), tuple(a["box_hi"].tolist()),
+                          tuple(bool(v) for v in a["box_periodic"]))
+                pk, pp = a["particles"], a["pairs"]
+                infos.append(FrameInfo(source=source, timestep=ts, box=box, n_atoms=int(a["n_atoms"]),
+                                       n_empty=int(a["n_empty"]), r_small=float(a["r_small"]),
+                                       particles=(int(pk[0]) + k_off, int(pk[1]) + k_off),
+                                       pairs=(int(pp[0]) + p_off, int(pp[1]) + p_off)))
+            k_off += g["particles"]["phi"].shape[0]
+            p_off += g["pairs"]["gap"].shape[0]
+        summary = {k: _scalar(v) for k, v in h5["summary"].attrs.items()}
+        unit = _str(summary.get("length_unit", UNKNOWN_UNIT))
+        parameters = json.loads(_str(h5.attrs.get("parameters", "{}")))
+        version, created = _str(h5.attrs.get("granopack_version", "")), _str(h5.attrs.get("created", ""))
+    except (KeyError, ValueError, TypeError, OSError) as exc:
+        raise InputError(f"{name} is damaged: {exc}; expected the layout of docs/hdf5.md") from None
     if not infos:
         raise InputError(f"{name} holds no frames")
 
@@ -392,3 +413,146 @@ def summary_of(path) -> dict:
     """The ``/summary`` attributes of an analysis file (the analyze ``--json`` keys + r_small)."""
     with _open(path) as h5:
         return {k: _scalar(h5["summary"].attrs[k]) for k in SUMMARY_KEYS + ("r_small", "length_unit")}
+
+
+# ------------------------------------------------------------------------- campaign files
+
+#: Value of the root attribute ``format`` of a merged campaign file.
+CAMPAIGN_FORMAT = "granopack-campaign"
+
+
+@dataclass(frozen=True, eq=False)
+class PointResult:
+    """One campaign point read back (from its own result file or the merged campaign file).
+
+    Attributes
+    ----------
+    key : str
+        The point's key (see `granopack.campaign.point_key`).
+    meta : dict
+        The ``point`` group's attributes: index, replica, engine, seed, phi_target, mu,
+        phi_global, max_overlap_rs, wall_s, ... and ``parameters`` / ``swept`` (dicts).
+    analysis : Analysis
+        The measured statistics (the analysis layout).
+    models : dict
+        Gap family -> dict with the model's ``phi_mean``, ``phi_var``, ``n_mean`` and their
+        standard errors (``*_se``), ``gap_mean``, and the arrays ``phi`` and ``n``.
+    """
+
+    key: str
+    meta: dict
+    analysis: Analysis
+    models: dict
+
+
+def write_point(path, pooled: PooledStats, *, meta: dict, models: dict, parameters: dict | None = None) -> None:
+    """Write one campaign point atomically: the analysis layout plus ``/point`` and ``/model``.
+
+    The file is also a complete analysis file (``read_analysis``, ``read_gaps`` and
+    ``granopack model --gaps empirical:FILE`` accept it).
+
+    Parameters
+    ----------
+    path : path-like
+    pooled : PooledStats
+        The point's measured statistics.
+    meta : dict
+        Scalars and strings, stored as attributes of ``/point``; dict or list values are
+        stored as JSON text. Must hold ``key``.
+    models : dict
+        Gap family name -> `granocentric.ModelResult`.
+    parameters : dict, optional
+        Analysis parameters (root attribute ``parameters``).
+    """
+    if "key" not in meta:
+        raise InputError("write_point() needs meta['key']")
+    with atomic_h5(path) as h5:
+        _write(h5, pooled, json.dumps(parameters or {}, sort_keys=True), {})
+        point = h5.create_group("point")
+        for k, v in meta.items():
+            point.attrs[k] = json.dumps(v, sort_keys=True) if isinstance(v, (dict, list, tuple)) else v
+        group = h5.create_group("model")
+        for family, result in models.items():
+            g = group.create_group(family)
+            for k, v in result.summary().items():
+                g.attrs[k] = v
+            g.attrs["gap_mean"] = float(result.gaps.mean)
+            g.attrs["gaps"] = result.gaps.label
+            g.attrs["redistribute"] = result.redistribute
+            g.attrs["construction"] = result.construction
+            g.create_dataset("phi", data=result.phi).attrs["unit"] = "1"
+            g.create_dataset("n", data=result.n).attrs["unit"] = "1"
+
+
+def read_point(path) -> PointResult:
+    """Read a point result file written by :func:`write_point`."""
+    name = os.fspath(path)
+    with _open(path) as h5:
+        return _point_in(h5, name)
+
+
+def _point_in(group, name: str) -> PointResult:
+    try:
+        meta = {k: _scalar(v) for k, v in group["point"].attrs.items()}
+        for k in ("parameters", "swept"):
+            if k in meta:
+                meta[k] = json.loads(meta[k])
+        models = {}
+        for family in group["model"]:
+            g = group["model"][family]
+            models[family] = {**{k: _scalar(v) for k, v in g.attrs.items()}, "phi": g["phi"][()], "n": g["n"][()]}
+    except (KeyError, ValueError, TypeError, OSError) as exc:
+        raise InputError(f"{name} is not a complete campaign point: {exc}") from None
+    return PointResult(key=str(meta.get("key")), meta=meta, analysis=_analysis_in(group, name), models=models)
+
+
+def write_campaign(path, *, meta: dict, point_files: list, failures: list[dict]) -> None:
+    """Merge point result files into one campaign file, atomically (the single writer).
+
+    Layout: root attributes ``format = "granopack-campaign"``, ``schema_version``,
+    ``granopack_version``, ``created`` and `meta`; ``/points/<key>`` holding each point file's
+    content (the analysis layout, ``point``, ``model``); ``/failed/<key>`` with the attributes
+    of each failure record (``error``, ``log_tail``, ...).
+    """
+    with atomic_h5(path) as h5:
+        h5.attrs["format"] = CAMPAIGN_FORMAT
+        h5.attrs["schema_version"] = SCHEMA_VERSION
+        h5.attrs["granopack_version"] = __version__
+        h5.attrs["created"] = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+        for k, v in meta.items():
+            h5.attrs[k] = v
+        points = h5.create_group("points")
+        for key, file in point_files:
+            with _open(file) as src:
+                dst = points.create_group(key)
+                for name in src:
+                    src.copy(src[name], dst, name=name)
+                for k, v in src.attrs.items():
+                    if k != "complete":
+                        dst.attrs[k] = v
+        failed = h5.create_group("failed")
+        for record in failures:
+            g = failed.create_group(record["key"])
+            for k, v in record.items():
+                g.attrs[k] = json.dumps(v, sort_keys=True) if isinstance(v, (dict, list)) else v
+
+
+def read_campaign(path) -> tuple[dict, list[PointResult], list[dict]]:
+    """Read a campaign file: (root attributes, points in plan order, failure records)."""
+    import h5py
+
+    name = os.fspath(path)
+    if not os.path.isfile(name):
+        raise InputError(f"{name}: no campaign results (run 'granopack campaign' or 'granopack collect' first)")
+    try:
+        h5 = h5py.File(name, "r")
+    except OSError as exc:
+        raise InputError(f"{name} is not a readable HDF5 file ({exc})") from None
+    with h5:
+        if _str(h5.attrs.get("format", "")) != CAMPAIGN_FORMAT or not bool(h5.attrs.get("complete", False)):
+            raise InputError(f"{name} is not a complete granopack campaign file")
+        attrs = {k: _scalar(v) for k, v in h5.attrs.items()}
+        points = [_point_in(h5["points"][k], f"{name}:/points/{k}") for k in h5["points"]]
+        failures = [{k: _scalar(v) for k, v in h5["failed"][key].attrs.items()} for key in h5["failed"]]
+    points.sort(key=lambda p: int(p.meta.get("index", 0)))
+    return attrs, points, failures

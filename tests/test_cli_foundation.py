@@ -8,9 +8,10 @@ from pathlib import Path
 import pytest
 
 import granopack
-from granopack.cli import COMMANDS, main
+from granopack.cli import build_parser, main
 
 ROOT = Path(__file__).resolve().parents[1]
+COMMANDS = sorted(next(a for a in build_parser()._actions if a.dest == "command").choices)
 GRANOPACK = Path(sys.executable).with_name("granopack")
 
 

@@ -13,7 +13,7 @@ from .. import __version__
 from ..errors import InputError
 
 #: Subcommand modules, in the order `granopack --help` lists them.
-COMMANDS = ("example", "model", "analyze", "render", "run")
+COMMANDS = ("example", "analyze", "model", "render", "run", "campaign", "report")
 
 
 class _Parser(argparse.ArgumentParser):

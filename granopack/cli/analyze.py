@@ -157,44 +157,14 @@ def _slice_text(sl: slice) -> str:
 
 def write_plots(pooled, folder: str, *, bins: int = 50) -> list[str]:
     """Write ``p_phi.png`` (P(φ), P_L, P_S) and ``p_s.png`` (P(s/r_S), all and per species pair)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from ..report import plot_p_phi, plot_p_s
 
     try:
         os.makedirs(folder, exist_ok=True)
     except OSError as exc:
         raise InputError(f"--plot {folder}: cannot create the folder: {exc.strerror or exc}") from None
-    paths = []
-    h = pooled.p_phi(bins=bins)
-    fig, ax = plt.subplots(figsize=(5, 3.6), dpi=120)
-    ax.plot(h.centres, h.density, "k-", label="P(φ)")
-    if pooled.large.any():
-        ax.plot(h.centres, h.parts["large"], "--", label="P_L(φ)")
-        ax.plot(h.centres, h.parts["small"], ":", label="P_S(φ)")
-    ax.set_xlabel("φ")
-    ax.set_ylabel("P(φ)")
-    ax.set_title(f"φ̄ = {pooled.phi_mean:.4f}, σ² = {pooled.phi_var:.3g}  ({pooled.n_particles} cells)", fontsize=9)
-    ax.legend(frameon=False)
-    fig.tight_layout()
-    paths.append(os.path.join(folder, "p_phi.png"))
-    fig.savefig(paths[-1])
-    plt.close(fig)
+    paths = [plot_p_phi(pooled, os.path.join(folder, "p_phi.png"), bins=bins)]
     if pooled.n_pairs:
-        h = pooled.p_s(bins=bins)
-        fig, ax = plt.subplots(figsize=(5, 3.6), dpi=120)
-        ax.plot(h.centres, h.density, "k-", label="P(s)")
-        if len(h.parts) > 1:
-            for name, part in h.parts.items():
-                ax.plot(h.centres, part, "--", label=f"types {name}")
-        ax.set_yscale("log")
-        ax.set_xlabel("s / r_S")
-        ax.set_ylabel("P(s / r_S)")
-        ax.set_title(f"s̄ = {pooled.s_mean_rs:.3g} r_S, std = {pooled.s_std_rs:.3g} r_S", fontsize=9)
-        ax.legend(frameon=False)
-        fig.tight_layout()
-        paths.append(os.path.join(folder, "p_s.png"))
-        fig.savefig(paths[-1])
-        plt.close(fig)
+        label = f"s̄ = {pooled.s_mean_rs:.3g} r_S, std = {pooled.s_std_rs:.3g} r_S"
+        paths.append(plot_p_s({label: pooled}, os.path.join(folder, "p_s.png"), bins=bins, by_species=True))
     return paths

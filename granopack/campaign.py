@@ -1,0 +1,267 @@
+"""Campaign files: a TOML sweep of packing runs, validated before anything runs, and its plan.
+
+A campaign is the product of the lists in ``[sweep]`` times ``replicas``; each product element
+is a *point* with fully resolved engine parameters, a seed derived deterministically from the
+campaign seed, and a key (a hash of everything that determines its result) under which it is
+stored, so that rerunning a campaign skips what is done.
+"""
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import itertools
+import json
+import math
+import os
+import re
+import tomllib
+from pathlib import Path
+from typing import Any, Callable
+
+from .engines import ENGINES, MAX_SEED, GrowthParameters
+from .errors import InputError
+
+NAME = re.compile(r"[A-Za-z0-9_-]{1,64}")
+GAP_FAMILIES = ("empirical", "empirical-cut", "exponential", "delta")
+MAX_POINTS = 10_000
+#: Engine parameters a campaign may set; the seed is derived per point, never given.
+ENGINE_FIELDS = tuple(f for f in GrowthParameters.field_names() if f != "seed")
+
+
+@dataclasses.dataclass(frozen=True)
+class Point:
+    """One run of a campaign.
+
+    Attributes
+    ----------
+    index : int
+        Position in the plan (0-based), the order of `Campaign.points`.
+    key : str
+        16 hex digits: a hash of the engine, its parameters (seed included), the analysis and
+        model settings. A stored result with this key is this point's result.
+    engine : str
+        ``"lammps"`` or ``"yade"``.
+    params : GrowthParameters
+        Everything the engine run needs.
+    replica : int
+        Replica number, 0 ... replicas − 1.
+    swept : dict
+        The values this point takes from ``[sweep]`` (name -> value).
+    """
+
+    index: int
+    key: str
+    engine: str
+    params: GrowthParameters
+    replica: int
+    swept: dict
+
+
+@dataclasses.dataclass(frozen=True)
+class Campaign:
+    """A validated campaign file. Build it with :func:`load`."""
+
+    path: Path
+    name: str
+    seed: int
+    replicas: int
+    output: Path
+    engine: str
+    engine_params: dict
+    timeout: float
+    sweep: dict
+    analysis: dict
+    model: dict
+    executor: dict
+
+    @property
+    def points(self) -> list[Point]:
+        """Every point of the campaign, in plan order (sweep keys sorted, then replicas)."""
+        names = sorted(self.sweep)
+        out = []
+        for combo in itertools.product(*(self.sweep[k] for k in names)):
+            swept = dict(zip(names, combo))
+            for replica in range(self.replicas):
+                base = {**self.engine_params, **swept}
+                seed = derive_seed(self.seed, self.engine, base, replica)
+                params = GrowthParameters(**base, seed=seed)
+                key = point_key(self.engine, params, self.analysis, self.model)
+                out.append(Point(len(out), key, self.engine, params, replica, swept))
+        return out
+
+
+def derive_seed(campaign_seed: int, engine: str, params: dict, replica: int) -> int:
+    """A seed in [1, MAX_SEED] from the campaign seed, the point's parameters and its replica."""
+    text = json.dumps([campaign_seed, engine, params, replica], sort_keys=True, default=list)
+    return int(hashlib.sha256(text.encode()).hexdigest(), 16) % MAX_SEED + 1
+
+
+def point_key(engine: str, params: GrowthParameters, analysis: dict, model: dict) -> str:
+    """16 hex digits identifying everything that determines a point's stored result."""
+    text = json.dumps([engine, params.to_dict(), analysis, model], sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def load(path: str | os.PathLike, *, output: Path | None = None) -> Campaign:
+    """Read and validate a campaign file.
+
+    `output` overrides ``campaign.output`` (used for the copy kept in a campaign folder).
+
+    Raises
+    ------
+    InputError
+        For an unreadable or malformed file, an unknown key, or a value of the wrong type or
+        out of range; the message names the key path (e.g. ``sweep.phi[2]``) and what was
+        expected.
+    """
+    path = Path(path)
+    try:
+        doc = tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise InputError(f"{path}: no such campaign file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"{path}: cannot read the campaign file ({exc})") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{path}: not valid TOML: {exc}") from None
+    try:
+        campaign = _campaign(path, doc)
+    except InputError as exc:
+        raise InputError(f"{path}: {exc}") from None
+    return campaign if output is None else dataclasses.replace(campaign, output=Path(output))
+
+
+def _campaign(path: Path, doc: dict) -> Campaign:
+    _keys(doc, "", {"campaign", "engine", "sweep", "analysis", "model", "executor"}, required={"campaign", "engine"})
+    top = _table(doc, "campaign")
+    _keys(top, "campaign", {"name", "seed", "replicas", "output", "description"}, required={"name", "seed"})
+    name = _string(top, "campaign.name", "name")
+    if not NAME.fullmatch(name):
+        raise InputError(f"campaign.name must match [A-Za-z0-9_-]{{1,64}}, got {name!r}")
+    seed = _int(top, "campaign.seed", "seed", 0, 2**63 - 1)
+    replicas = _int(top, "campaign.replicas", "replicas", 1, 1000, default=1)
+    if "description" in top:
+        _string(top, "campaign.description", "description")
+    output = Path(_string(top, "campaign.output", "output", default=f"results/{name}"))
+    if "\x00" in str(output):
+        raise InputError("campaign.output must be a path without NUL characters")
+    output = output if output.is_absolute() else (path.resolve().parent / output)
+
+    eng = _table(doc, "engine")
+    _keys(eng, "engine", {"name", "timeout", *ENGINE_FIELDS}, required={"name"})
+    engine = _string(eng, "engine.name", "name")
+    if engine not in ENGINES:
+        raise InputError(f"engine.name must be one of {', '.join(ENGINES)}, got {engine!r}")
+    timeout = _float(eng, "engine.timeout", "timeout", 1.0, 7 * 24 * 3600.0, default=3600.0)
+    engine_params = {k: v for k, v in eng.items() if k not in ("name", "timeout")}
+
+    sweep = _table(doc, "sweep", default={})
+    _keys(sweep, "sweep", set(ENGINE_FIELDS))
+    for k, values in sweep.items():
+        if not isinstance(values, list) or not values:
+            raise InputError(f"sweep.{k} must be a non-empty list of values, got {values!r}")
+        if len(values) > MAX_POINTS:
+            raise InputError(f"sweep.{k} has {len(values)} values; at most {MAX_POINTS}")
+        if k in eng:
+            raise InputError(f"{k} is set in both [engine] and [sweep]; give it in one place")
+    total = replicas * math.prod(len(v) for v in sweep.values())
+    if total > MAX_POINTS:
+        raise InputError(f"the campaign has {total} points; at most {MAX_POINTS} (split it, or sweep fewer values)")
+    if "n" not in eng and "n" not in sweep or "phi" not in eng and "phi" not in sweep:
+        raise InputError("engine.n and engine.phi (or sweep.n / sweep.phi) are required")
+    for k, values in sweep.items():  # every value must make valid parameters on its own
+        for i, value in enumerate(values):
+            trial = {**{kk: vv[0] for kk, vv in sweep.items()}, **engine_params, k: value}
+            _engine_params(trial, f"sweep.{k}[{i}]")
+    _engine_params({**{kk: vv[0] for kk, vv in sweep.items()}, **engine_params}, "engine")
+
+    ana = _table(doc, "analysis", default={})
+    _keys(ana, "analysis", {"phi_bins", "gap_bins"})
+    analysis = {
+        "phi_bins": _int(ana, "analysis.phi_bins", "phi_bins", 5, 1000, default=60),
+        "gap_bins": _int(ana, "analysis.gap_bins", "gap_bins", 5, 1000, default=60),
+    }
+
+    mod = _table(doc, "model", default={})
+    _keys(mod, "model", {"gaps", "samples", "redistribute", "construction"})
+    gaps = mod.get("gaps", list(GAP_FAMILIES))
+    if not isinstance(gaps, list) or not all(isinstance(g, str) for g in gaps) or len(set(gaps)) != len(gaps):
+        raise InputError(f"model.gaps must be a list of distinct names from {', '.join(GAP_FAMILIES)}, got {gaps!r}")
+    for i, g in enumerate(gaps):
+        if g not in GAP_FAMILIES:
+            raise InputError(f"model.gaps[{i}] must be one of {', '.join(GAP_FAMILIES)}, got {g!r}")
+    model = {
+        "gaps": gaps,
+        "samples": _int(mod, "model.samples", "samples", 100, 10**8, default=10_000),
+        "redistribute": _choice(mod, "model.redistribute", "redistribute", ("paper", "exact", "none"), "paper"),
+        "construction": _choice(mod, "model.construction", "construction", ("half", "radical"), "half"),
+    }
+
+    executor = dict(_table(doc, "executor", default={}))
+    kind = executor.get("kind", "local")
+    if kind not in ("local", "slurm", "pbs"):
+        raise InputError(f"executor.kind must be one of local, slurm, pbs, got {kind!r}")
+    jobs = _int(executor, "executor.jobs", "jobs", 1, 1024, default=0) or None
+    if kind == "local":
+        _keys(executor, "executor", {"kind", "jobs"})
+        executor = {"kind": "local", "jobs": jobs}
+    else:
+        from .scheduler import BatchSettings
+
+        executor = {"kind": kind, "jobs": jobs,
+                    "batch": BatchSettings.from_table(executor, base_dir=path.resolve().parent, extra_keys=("jobs",))}
+    return Campaign(path, name, seed, replicas, output, engine, engine_params, timeout, sweep, analysis, model, executor)
+
+
+def _engine_params(params: dict, where: str) -> GrowthParameters:
+    try:
+        return GrowthParameters(**params, seed=1)
+    except InputError as exc:
+        raise InputError(f"{where}: {exc}") from None
+
+
+def _keys(table: dict, where: str, allowed: set, required: set = frozenset()) -> None:
+    for k in table:
+        if k not in allowed:
+            place = f"[{where}]" if where else "the top level"
+            raise InputError(f"unknown key {(where + '.' if where else '') + k!r} in {place}; expected one of {', '.join(sorted(allowed))}")
+    for k in sorted(required):
+        if k not in table:
+            raise InputError(f"missing key {(where + '.' if where else '') + k}")
+
+
+def _table(doc: dict, name: str, default: Any = None) -> dict:
+    if name not in doc:
+        return default
+    value = doc[name]
+    if not isinstance(value, dict):
+        raise InputError(f"[{name}] must be a table, got {type(value).__name__}")
+    return value
+
+
+def _get(table: dict, key: str, default: Any, where: str, check: Callable[[Any], bool], expected: str):
+    if key not in table:
+        if default is None:
+            raise InputError(f"missing key {where}")
+        return default
+    value = table[key]
+    if not check(value):
+        raise InputError(f"{where} must be {expected}, got {value!r}")
+    return value
+
+
+def _string(table, where, key, default=None) -> str:
+    return _get(table, key, default, where, lambda v: isinstance(v, str) and v != "", "a non-empty string")
+
+
+def _int(table, where, key, lo, hi, default=None) -> int:
+    return _get(table, key, default, where, lambda v: isinstance(v, int) and not isinstance(v, bool) and lo <= v <= hi,
+                f"an integer in [{lo}, {hi}]")
+
+
+def _float(table, where, key, lo, hi, default=None) -> float:
+    ok = lambda v: isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and lo <= v <= hi  # noqa: E731
+    return float(_get(table, key, default, where, ok, f"a number in [{lo:g}, {hi:g}]"))
+
+
+def _choice(table, where, key, choices, default) -> str:
+    return _get(table, key, default, where, lambda v: v in choices, f"one of {', '.join(choices)}")

@@ -1,0 +1,38 @@
+"""`granopack report`: figures and a Markdown summary of a campaign, with the σ²(φ̄) fit."""
+from __future__ import annotations
+
+import argparse
+
+from ._common import add_json_flag, print_json
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser(
+        "report",
+        help="write a campaign's PNG figures and report.md; print the fit of sigma^2(phi_mean)",
+        description="Read DIR/campaign.h5 and write into DIR: variance_plane.png (sigma^2 against "
+        "phi_mean, markers by mu, least-squares line and its phi-intercept at sigma^2 = 0), "
+        "model_plane.png (the granocentric predictions of each P(s) family), p_phi.png (P, P_L, P_S "
+        "of the median point), p_s.png (P(s) at the lowest and highest phi_mean), gap_moments.png "
+        "(mean and std of s / r_S against phi_mean) and report.md.",
+    )
+    p.add_argument("folder", metavar="DIR", help="the campaign folder (holding campaign.h5)")
+    add_json_flag(p)
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..report import campaign_report
+
+    summary = campaign_report(args.folder)
+    if args.json:
+        print_json(summary)
+        return 0
+    print(f"campaign {summary['campaign']}: {summary['points']} points ({summary['failed']} failed)")
+    if summary["intercept"] is None:
+        print("fewer than two distinct phi_mean: no line fitted")
+    else:
+        print(f"sigma^2 = {summary['slope']:.4g} phi_mean + c;  phi(sigma^2 = 0) = "
+              f"{summary['intercept']:.4f} +- {summary['intercept_err']:.4f}   (paper: 0.842 +- 0.002)")
+    print(f"report: {summary['report']}")
+    return 0

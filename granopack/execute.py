@@ -1,0 +1,268 @@
+"""Running a campaign: one point end to end, a local process pool, collecting, status.
+
+Every point runs in its own folder ``<output>/runs/<key>/`` (the engine's input, log and
+``final.dump``) and ends in exactly one of two files written atomically there:
+``result.h5`` (a complete point: `store.write_point`) or ``error.json`` (the error and the
+log's tail). Those files are the truth; the campaign file ``<output>/campaign.h5`` is merged
+from them by a single writer (:func:`collect`), so a crash or SIGKILL at any moment loses at
+most the points that were running, and a rerun skips every point whose ``result.h5`` exists.
+The local executor and the cluster's array tasks run the same :func:`run_point`.
+"""
+from __future__ import annotations
+
+import ctypes
+import json
+import os
+import signal
+import sys
+import tempfile
+import time
+import traceback
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from dataclasses import dataclass
+from multiprocessing import get_context
+from pathlib import Path
+
+from .campaign import Campaign, Point, load
+from .errors import InputError
+
+RESULT_NAME = "result.h5"
+ERROR_NAME = "error.json"
+CAMPAIGN_FILE = "campaign.h5"
+PLAN_COPY = "campaign.toml"
+#: compare.predict_families' name of each campaign gap family.
+FAMILY_KEYS = {"empirical": "exp", "empirical-cut": "exp_cut", "exponential": "exponential", "delta": "delta"}
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """What became of one point: ``status`` is "done", "failed" or "skipped" (already done)."""
+
+    index: int
+    key: str
+    status: str
+    message: str = ""
+    wall_s: float = 0.0
+
+
+def run_dir(campaign: Campaign, point: Point) -> Path:
+    """The point's run folder, ``<output>/runs/<key>``."""
+    return campaign.output / "runs" / point.key
+
+
+def is_done(campaign: Campaign, point: Point) -> bool:
+    """Whether the point's complete result file exists."""
+    return (run_dir(campaign, point) / RESULT_NAME).is_file()
+
+
+def prepare(campaign: Campaign) -> list[Point]:
+    """Create the output folder, keep a copy of the campaign file in it, return the plan.
+
+    Cluster tasks, ``status``, ``collect`` and ``report`` read the copy, so the campaign
+    folder is self-contained.
+    """
+    points = campaign.points
+    campaign.output.mkdir(parents=True, exist_ok=True)
+    (campaign.output / "runs").mkdir(exist_ok=True)
+    copy = campaign.output / PLAN_COPY
+    if campaign.path.resolve() != copy.resolve():
+        _atomic_text(copy, campaign.path.read_text(encoding="utf-8"))
+    return points
+
+
+def load_folder(folder) -> Campaign:
+    """The campaign of a campaign folder (from the copy `prepare` keeps there)."""
+    folder = Path(folder)
+    if not (folder / PLAN_COPY).is_file():
+        raise InputError(f"{folder} is not a campaign folder (no {PLAN_COPY}); run 'granopack campaign FILE' first")
+    return load(folder / PLAN_COPY, output=folder.resolve())
+
+
+def run_point(campaign: Campaign, point: Point, *, ranks: int = 1) -> Outcome:
+    """Render, run the engine, analyse, run the model, store: one point, end to end.
+
+    Never raises for a failure of the point itself: the error and the log's tail go into
+    ``error.json`` and the outcome says "failed". KeyboardInterrupt propagates (the engine is
+    killed on the way out).
+    """
+    from . import runners
+    from .compare import predict_families
+    from .stats import measure, pool
+    from .store import write_point
+
+    folder = run_dir(campaign, point)
+    if (folder / RESULT_NAME).is_file():
+        return Outcome(point.index, point.key, "skipped")
+    start = time.perf_counter()
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / ERROR_NAME).unlink(missing_ok=True)
+    log_tail = ""
+    try:
+        result = runners.run(point.engine, point.params, folder, np=ranks, timeout=campaign.timeout)
+        pooled = pool([measure(result.packing())])
+        model = campaign.model
+        predictions = predict_families(
+            pooled.gaps, pooled.r_small, radii=point.params.radii, weights=point.params.weights,
+            samples=model["samples"], seed=point.params.seed, negative="clip",
+            redistribute=model["redistribute"], construction=model["construction"],
+        )
+        models = {family: predictions[FAMILY_KEYS[family]] for family in model["gaps"]}
+        meta = {
+            "key": point.key, "index": point.index, "replica": point.replica, "engine": point.engine,
+            "seed": point.params.seed, "phi_target": point.params.phi, "mu": point.params.mu,
+            "parameters": point.params.to_dict(), "swept": point.swept,
+            "phi_global": result.phi, "max_overlap_rs": result.max_overlap_rs,
+            "engine_wall_s": result.wall_s, "wall_s": time.perf_counter() - start,
+        }
+        write_point(folder / RESULT_NAME, pooled, meta=meta, models=models,
+                    parameters={"campaign": campaign.name, "analysis": campaign.analysis, "model": model})
+        return Outcome(point.index, point.key, "done", wall_s=time.perf_counter() - start)
+    except KeyboardInterrupt:
+        raise
+    except Exception as exc:  # any failure of this point is recorded, not raised
+        log_tail = getattr(exc, "log_tail", "") or _tail_of(folder)
+        kind = type(exc).__name__
+        message = str(exc).splitlines()[0] if str(exc) else kind
+        if not isinstance(exc, (InputError, runners.EngineError)):
+            log_tail = (log_tail + "\n" if log_tail else "") + traceback.format_exc(limit=6)
+        record = {"key": point.key, "index": point.index, "error": message, "type": kind,
+                  "log_tail": log_tail, "parameters": point.params.to_dict(), "swept": point.swept,
+                  "wall_s": time.perf_counter() - start}
+        _atomic_text(folder / ERROR_NAME, json.dumps(record, indent=1, sort_keys=True) + "\n")
+        return Outcome(point.index, point.key, "failed", message, time.perf_counter() - start)
+
+
+def run_local(campaign: Campaign, points: list[Point], *, jobs: int, progress: bool) -> list[Outcome]:
+    """Run the points that are not done in a process pool of `jobs` workers.
+
+    Merges the campaign file after every finished point. Workers (and their engines) die with
+    this process, even on SIGKILL, so a rerun never races a leftover of an earlier one.
+    """
+    from tqdm import tqdm
+
+    todo = [p for p in points if not is_done(campaign, p)]
+    outcomes = [Outcome(p.index, p.key, "skipped") for p in points if is_done(campaign, p)]
+    bar = tqdm(total=len(points), initial=len(outcomes), unit="point", disable=not progress,
+               desc=campaign.name, file=sys.stderr)
+    if not todo:
+        bar.close()
+        collect(campaign, points)
+        return outcomes
+    ctx = get_context("forkserver")
+    pool = ProcessPoolExecutor(max_workers=min(jobs, len(todo)), mp_context=ctx, initializer=_die_with_parent)
+    try:
+        running = {pool.submit(run_point, campaign, p): p for p in todo}
+        while running:
+            finished, _ = wait(running, return_when=FIRST_COMPLETED)
+            for future in finished:
+                running.pop(future)
+                outcome = future.result()
+                outcomes.append(outcome)
+                bar.update(1)
+                if outcome.status == "failed":
+                    bar.write(f"point {outcome.index} ({outcome.key}) failed: {outcome.message}", file=sys.stderr)
+            collect(campaign, points)
+    except BaseException:
+        pool.shutdown(wait=False, cancel_futures=True)
+        for proc in list(getattr(pool, "_processes", {}).values()):
+            proc.terminate()  # SIGTERM: each worker's engine is killed with it (PDEATHSIG)
+        raise
+    finally:
+        bar.close()
+    pool.shutdown(wait=True)
+    return sorted(outcomes, key=lambda o: o.index)
+
+
+def run_task(campaign: Campaign, points: list[Point], index: int, points_per_task: int, *, ranks: int) -> list[Outcome]:
+    """What one cluster array task does: its chunk of points, in order, each end to end."""
+    chunk = points[index * points_per_task:(index + 1) * points_per_task]
+    if not chunk:
+        raise InputError(f"task index {index} is past the end of the plan ({len(points)} points, "
+                         f"{points_per_task} per task)")
+    return [run_point(campaign, p, ranks=ranks) for p in chunk]
+
+
+@dataclass(frozen=True)
+class Status:
+    """Counts of a campaign's points, and the keys of the failed and pending ones."""
+
+    done: list[Point]
+    failed: list[tuple[Point, dict]]
+    pending: list[Point]
+
+    @property
+    def total(self) -> int:
+        return len(self.done) + len(self.failed) + len(self.pending)
+
+
+def status(campaign: Campaign, points: list[Point]) -> Status:
+    """Which points are done (result file), failed (error file, no result) or pending."""
+    done, failed, pending = [], [], []
+    for p in points:
+        folder = run_dir(campaign, p)
+        if (folder / RESULT_NAME).is_file():
+            done.append(p)
+        elif (folder / ERROR_NAME).is_file():
+            failed.append((p, _read_error(folder / ERROR_NAME)))
+        else:
+            pending.append(p)
+    return Status(done, failed, pending)
+
+
+def collect(campaign: Campaign, points: list[Point]) -> Status:
+    """Merge every finished point into ``campaign.h5`` (atomically; idempotent) and return the
+    status. Only points of the current plan are merged."""
+    from .store import write_campaign
+
+    state = status(campaign, points)
+    meta = {"campaign_name": campaign.name, "campaign_toml": campaign.path.read_text(encoding="utf-8"),
+            "n_points": len(points), "n_done": len(state.done), "n_failed": len(state.failed)}
+    files = [(p.key, run_dir(campaign, p) / RESULT_NAME) for p in state.done]
+    failures = [{"key": p.key, "index": p.index, **{k: v for k, v in rec.items() if k not in ("key", "index")}}
+                for p, rec in state.failed]
+    write_campaign(campaign.output / CAMPAIGN_FILE, meta=meta, point_files=files, failures=failures)
+    return state
+
+
+def _read_error(path: Path) -> dict:
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return {"error": f"unreadable error record {path.name}", "log_tail": ""}
+
+
+def _tail_of(folder: Path, lines: int = 20) -> str:
+    logs = sorted(folder.glob("*.log")) + sorted(folder.glob("log.*"))
+    if not logs:
+        return ""
+    text = logs[-1].read_text(encoding="utf-8", errors="replace").splitlines()
+    return "\n".join(text[-lines:])
+
+
+def _atomic_text(path: Path, text: str) -> None:
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.write(text)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def _die_with_parent() -> None:
+    """Pool initializer: SIGKILL this worker when the campaign process dies (Linux prctl)."""
+    libc = ctypes.CDLL(None, use_errno=True)
+    libc.prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+    if os.getppid() == 1:  # the parent died before prctl took effect
+        os._exit(1)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the main process's to handle
+    signal.signal(signal.SIGTERM, _exit_on_term)
+
+
+def _exit_on_term(signum, frame):
+    raise SystemExit(128 + signum)  # unwinds through the runner, which kills its engine
+

@@ -1,0 +1,229 @@
+"""Figures and the campaign report: σ²(φ̄) with its linear fit, P(φ), P(s), the model families.
+
+All figures are PNG, drawn with matplotlib's Agg canvas (no display needed).
+"""
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .errors import InputError
+
+#: Report figure files, written into the campaign folder.
+FIGURES = ("variance_plane.png", "model_plane.png", "p_phi.png", "p_s.png", "gap_moments.png")
+REPORT_NAME = "report.md"
+
+
+@dataclass(frozen=True)
+class LineFit:
+    """Least-squares line σ² = slope · φ̄ + offset, and its φ-intercept at σ² = 0.
+
+    Attributes
+    ----------
+    slope, slope_err : float
+    offset, offset_err : float
+    intercept, intercept_err : float
+        φ̄ where the line reaches σ² = 0 (the paper: 0.842 ± 0.002), with its standard error by
+        propagation of the fit's covariance (NaN with fewer than three points).
+    points : int
+    """
+
+    slope: float
+    slope_err: float
+    offset: float
+    offset_err: float
+    intercept: float
+    intercept_err: float
+    points: int
+
+
+def fit_variance_line(phi_mean, phi_var) -> LineFit:
+    """Ordinary least squares of σ² against φ̄; errors from the residual variance.
+
+    Parameters
+    ----------
+    phi_mean, phi_var : (K,) array_like
+        φ̄ and σ² of each campaign point (K >= 2, not all φ̄ equal).
+    """
+    x = np.asarray(phi_mean, float)
+    y = np.asarray(phi_var, float)
+    if x.shape != y.shape or x.ndim != 1 or x.size < 2 or np.ptp(x) == 0:
+        raise InputError(f"a line needs at least two points with different phi_mean; got {x.size}")
+    k = x.size
+    design = np.column_stack((x, np.ones(k)))
+    coef, *_ = np.linalg.lstsq(design, y, rcond=None)
+    slope, offset = coef
+    if k > 2:
+        resid = y - design @ coef
+        cov = np.linalg.inv(design.T @ design) * (resid @ resid) / (k - 2)
+    else:
+        cov = np.full((2, 2), np.nan)
+    intercept = -offset / slope
+    grad = np.array([offset / slope**2, -1.0 / slope])  # d(intercept)/d(slope, offset)
+    var = grad @ cov @ grad
+    return LineFit(float(slope), float(math.sqrt(cov[0, 0])), float(offset), float(math.sqrt(cov[1, 1])),
+                   float(intercept), float(math.sqrt(var)) if var >= 0 else float("nan"), k)
+
+
+def _figure(width=5.0, height=3.8):
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(width, height), dpi=120)
+    FigureCanvasAgg(fig)
+    return fig, fig.add_subplot(111)
+
+
+def _save(fig, path) -> str:
+    fig.tight_layout()
+    fig.savefig(os.fspath(path))
+    return os.fspath(path)
+
+
+def plot_p_phi(pooled, path, *, bins: int = 50, title: str | None = None) -> str:
+    """P(φ) with P_L and P_S (they add up to P), from a `stats.PooledStats`."""
+    h = pooled.p_phi(bins=bins)
+    fig, ax = _figure()
+    ax.plot(h.centres, h.density, "k-", label="P(φ)")
+    if pooled.large.any():
+        ax.plot(h.centres, h.parts["large"], "--", label="P_L(φ)")
+        ax.plot(h.centres, h.parts["small"], ":", label="P_S(φ)")
+    ax.set_xlabel("φ")
+    ax.set_ylabel("P(φ)")
+    ax.set_title(title or f"φ̄ = {pooled.phi_mean:.4f}, σ² = {pooled.phi_var:.3g}  ({pooled.n_particles} cells)",
+                 fontsize=9)
+    ax.legend(frameon=False)
+    return _save(fig, path)
+
+
+def plot_p_s(curves: dict, path, *, bins: int = 50, by_species: bool = False) -> str:
+    """P(s / r_S) on a log scale: one line per labelled `stats.PooledStats` in `curves`
+    (with `by_species`, also one per species pair of each)."""
+    fig, ax = _figure()
+    for label, pooled in curves.items():
+        h = pooled.p_s(bins=bins)
+        line, = ax.plot(h.centres, h.density, "-", label=label)
+        if by_species and len(h.parts) > 1:
+            for name, part in h.parts.items():
+                ax.plot(h.centres, part, "--", lw=0.8, label=f"{label}, types {name}")
+    ax.set_yscale("log")
+    ax.set_xlabel("s / r_S")
+    ax.set_ylabel("P(s / r_S)")
+    ax.legend(frameon=False, fontsize=8)
+    return _save(fig, path)
+
+
+def campaign_report(folder) -> dict:
+    """Write the report of a campaign folder: the PNG figures and ``report.md``.
+
+    Reads ``<folder>/campaign.h5``. Returns the summary (the ``granopack report --json``
+    object): ``points``, ``intercept``, ``intercept_err``, ``slope``, ``slope_err``,
+    ``failed``, ``figures``, ``report`` and ``runs`` (per point ``phi_target``, ``mu``,
+    ``seed``, ``phi_mean``, ``phi_var``, ``s_mean_rs``, ``s_std_rs``, ``n_mean``, ``key``,
+    ``replica``, and the model's ``phi_mean``/``phi_var`` per gap family).
+    """
+    from .compare import plot_variance_plane
+    from .store import read_campaign
+
+    folder = Path(folder)
+    attrs, points, failures = read_campaign(folder / "campaign.h5")
+    if not points:
+        raise InputError(f"{folder}: no finished points yet; nothing to report")
+    runs = []
+    for p in points:
+        pooled = p.analysis.pooled
+        runs.append({
+            "key": p.key, "phi_target": float(p.meta["phi_target"]), "mu": float(p.meta["mu"]),
+            "seed": int(p.meta["seed"]), "replica": int(p.meta["replica"]),
+            "phi_global": float(p.meta["phi_global"]), "max_overlap_rs": float(p.meta["max_overlap_rs"]),
+            "phi_mean": pooled.phi_mean, "phi_var": pooled.phi_var, "s_mean_rs": pooled.s_mean_rs,
+            "s_std_rs": pooled.s_std_rs, "n_mean": pooled.n_mean, "n_particles": pooled.n_particles,
+            "model": {f: {"phi_mean": float(m["phi_mean"]), "phi_var": float(m["phi_var"]),
+                          "n_mean": float(m["n_mean"])} for f, m in p.models.items()},
+        })
+    x = np.array([r["phi_mean"] for r in runs])
+    y = np.array([r["phi_var"] for r in runs])
+    fit = fit_variance_line(x, y) if len(runs) >= 2 and np.ptp(x) > 0 else None
+    figures = [_variance_figure(runs, fit, folder / FIGURES[0])]
+    families = sorted({f for r in runs for f in r["model"]})
+    figures.append(plot_variance_plane(
+        folder / FIGURES[1], measured=(x, y),
+        points={_family_label(f): (np.array([r["model"][f]["phi_mean"] for r in runs if f in r["model"]]),
+                                   np.array([r["model"][f]["phi_var"] for r in runs if f in r["model"]]))
+                for f in families},
+        title="granocentric model, four P(s) families"))
+    order = np.argsort(x)
+    median = points[order[len(order) // 2]]
+    figures.append(plot_p_phi(median.analysis.pooled, folder / FIGURES[2]))
+    lo, hi = points[order[0]], points[order[-1]]
+    figures.append(plot_p_s({f"φ̄ = {p.analysis.pooled.phi_mean:.3f}": p.analysis.pooled for p in (lo, hi)},
+                            folder / FIGURES[3]))
+    figures.append(_gap_figure(runs, folder / FIGURES[4]))
+    summary = {
+        "campaign": str(attrs.get("campaign_name", "")), "points": len(runs), "failed": len(failures),
+        "planned": int(attrs.get("n_points", len(runs))),
+        "intercept": fit.intercept if fit else None, "intercept_err": fit.intercept_err if fit else None,
+        "slope": fit.slope if fit else None, "slope_err": fit.slope_err if fit else None,
+        "figures": [str(f) for f in figures], "report": str(folder / REPORT_NAME), "runs": runs,
+    }
+    _write_markdown(folder / REPORT_NAME, summary, fit, families)
+    return summary
+
+
+def _family_label(family: str) -> str:
+    return {"empirical": "P^exp(s)", "empirical-cut": "P^exp,cut(s)", "exponential": "P^λ(s)",
+            "delta": "P^δ(s)"}.get(family, family)
+
+
+def _variance_figure(runs, fit: LineFit | None, path) -> str:
+    fig, ax = _figure()
+    for marker, mu in zip("os^Dv<>", sorted({r["mu"] for r in runs})):
+        sel = [r for r in runs if r["mu"] == mu]
+        ax.plot([r["phi_mean"] for r in sel], [r["phi_var"] for r in sel], marker, ls="", ms=6, mfc="none",
+                label=f"μ = {mu:g}")
+    if fit is not None:
+        xs = np.linspace(min(r["phi_mean"] for r in runs), fit.intercept, 50)
+        ax.plot(xs, fit.slope * xs + fit.offset, "k-", lw=1,
+                label=f"fit: φ(σ² = 0) = {fit.intercept:.3f} ± {fit.intercept_err:.3f}")
+        ax.axhline(0, color="0.6", lw=0.6)
+    ax.set_xlabel("φ̄")
+    ax.set_ylabel("σ²")
+    ax.legend(frameon=False, fontsize=8)
+    return _save(fig, path)
+
+
+def _gap_figure(runs, path) -> str:
+    fig, ax = _figure()
+    x = [r["phi_mean"] for r in runs]
+    ax.plot(x, [r["s_mean_rs"] for r in runs], "o", mfc="none", label="s̄ / r_S")
+    ax.plot(x, [r["s_std_rs"] for r in runs], "s", mfc="none", label="std(s) / r_S")
+    ax.set_xlabel("φ̄")
+    ax.set_ylabel("gap / r_S")
+    ax.legend(frameon=False)
+    return _save(fig, path)
+
+
+def _write_markdown(path: Path, summary: dict, fit: LineFit | None, families: list[str]) -> None:
+    lines = [f"# Campaign {summary['campaign']}", ""]
+    lines.append(f"{summary['points']} of {summary['planned']} points finished, {summary['failed']} failed.")
+    lines.append("")
+    if fit is not None:
+        lines += [
+            "## σ²(φ̄) and its linear fit", "",
+            f"σ² = {fit.slope:.4g} (± {fit.slope_err:.2g}) · φ̄ + {fit.offset:.4g} (± {fit.offset_err:.2g});",
+            f"φ(σ² = 0) = **{fit.intercept:.4f} ± {fit.intercept_err:.4f}** "
+            "(Puckett, Lechenault & Daniels 2011: 0.842 ± 0.002).", "",
+        ]
+    lines += [f"![{name}]({name})" for name in FIGURES] + [""]
+    head = ["φ target", "μ", "seed", "φ̄", "σ²", "s̄/r_S", "std(s)/r_S", "n̄"] + [f"σ² {f}" for f in families]
+    lines += ["## Points", "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for r in summary["runs"]:
+        cells = [f"{r['phi_target']:g}", f"{r['mu']:g}", str(r["seed"]), f"{r['phi_mean']:.4f}",
+                 f"{r['phi_var']:.3e}", f"{r['s_mean_rs']:.3f}", f"{r['s_std_rs']:.3f}", f"{r['n_mean']:.3f}"]
+        cells += [f"{r['model'][f]['phi_var']:.3e}" if f in r["model"] else "–" for f in families]
+        lines.append("| " + " | ".join(cells) + " |")
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
