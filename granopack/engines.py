@@ -86,15 +86,17 @@ def input_name(engine: str) -> str:
 # Parameters
 
 
-def _number(name: str, value, lo: float, hi: float, *, lo_open: bool = False) -> float:
-    """A finite real in [lo, hi] (or (lo, hi]); refuses strings and booleans outright."""
+def _number(name: str, value, lo: float, hi: float, *, lo_open: bool = False, hi_open: bool = False) -> float:
+    """A finite real in [lo, hi] (either end open on request); refuses strings and booleans outright."""
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
         raise InputError(f"{name} must be a number, got {value!r} ({type(value).__name__})")
     x = float(value)
     if not math.isfinite(x):
         raise InputError(f"{name} must be finite, got {value!r}")
-    if x < lo or x > hi or (lo_open and x == lo):
-        raise InputError(f"{name} must be in {'(' if lo_open else '['}{lo:g}, {hi:g}], got {value!r}")
+    if x < lo or x > hi or (lo_open and x == lo) or (hi_open and x == hi):
+        raise InputError(
+            f"{name} must be in {'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}, got {value!r}"
+        )
     return x
 
 
@@ -188,7 +190,7 @@ class GrowthParameters:
     def __post_init__(self) -> None:
         checked = {
             "n": _integer("n", self.n, 2, 10**7),
-            "phi": _number("phi", self.phi, 0.0, 0.9, lo_open=True),
+            "phi": _number("phi", self.phi, 0.0, 0.9, lo_open=True, hi_open=True),
             "mu": _number("mu", self.mu, 0.0, 10.0),
             "eta": _number("eta", self.eta, 0.0, 10.0, lo_open=True),
             "seed": _integer("seed", self.seed, 0, MAX_SEED),
@@ -203,8 +205,6 @@ class GrowthParameters:
             "thermo_every": _integer("thermo_every", self.thermo_every, 1, 10**9),
             "initial_scale": _number("initial_scale", self.initial_scale, 1e-6, 0.5),
         }
-        if checked["phi"] >= 0.9:
-            raise InputError(f"phi must be in (0, 0.9), got {self.phi!r}")
         if len(checked["weights"]) != len(checked["radii"]):
             raise InputError(
                 f"weights must have one entry per radius: {len(checked['radii'])} radii, "

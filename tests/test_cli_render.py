@@ -45,7 +45,7 @@ def test_user_template_folder(tmp_path, capsys):
     (["--phi", "0.742\nshell ls"], r"argument --phi: expected a number"),
     (["--radii", "43,29;rm"], r"argument --radii: expected a number, got '29;rm'"),
     (["--radii", "43,,29"], r"argument --radii: expected comma-separated numbers"),
-    (["--phi", "0.95"], r"granopack render: error: phi must be in \(0, 0.9\], got 0.95"),
+    (["--phi", "0.95"], r"granopack render: error: phi must be in \(0, 0.9\), got 0.95"),
     (["--n", "10"], r"granopack render: error: n = 10 disks give a box edge"),
     (["--weights", "1,2,3"], r"error: weights must have one entry per radius: 2 radii, 3 weights"),
     (["--template-dir", "/nonexistent/templates"], r"template folder '/nonexistent/templates' is not a directory"),

@@ -117,4 +117,4 @@ def test_console_script(tmp_path):
     assert abs(out["phi_global"] - 0.742) < 1e-6 and out["max_overlap_rs"] <= 1e-3
     bad = subprocess.run([str(GRANOPACK), "run", "--engine", "lammps", "--n", "300", "--phi", "2", "--mu", "0.5",
                           "--seed", "2", "-o", str(tmp_path / "x")], capture_output=True, text=True, timeout=60)
-    assert bad.returncode == 2 and bad.stderr == "granopack run: error: phi must be in (0, 0.9], got 2.0\n"
+    assert bad.returncode == 2 and bad.stderr == "granopack run: error: phi must be in (0, 0.9), got 2.0\n"

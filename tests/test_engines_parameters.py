@@ -64,7 +64,7 @@ def test_messages_stay_on_one_line():
     (dict(n=1), r"n must be in \[2, 10000000\], got 1"),
     (dict(n=True), r"n must be an integer, got True \(bool\)"),
     (dict(n=1000.0), r"n must be an integer, got 1000.0 \(float\)"),
-    (dict(phi=0.0), r"phi must be in \(0, 0.9\], got 0.0"),
+    (dict(phi=0.0), r"phi must be in \(0, 0.9\), got 0.0"),
     (dict(phi=0.9), r"phi must be in \(0, 0.9\), got 0.9"),
     (dict(phi=float("nan")), r"phi must be finite"),
     (dict(mu=-0.1), r"mu must be in \[0, 10\]"),
