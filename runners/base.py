@@ -189,7 +189,8 @@ def prepare_run_dir(run_dir, engine: str, params: GrowthParameters, *, template_
     if folder.exists() and not folder.is_dir():
         raise InputError(f"run folder {str(folder)!r} exists and is not a directory")
     folder.mkdir(parents=True, exist_ok=True)
-    for name in (DUMP_NAME, TRAJECTORY_NAME, "log.lammps", "lammps.out", "yade.log", PARAMETERS_NAME):
+    # packing.h5 is written by `granopack run` after the run: a failed rerun must not leave the old one
+    for name in (DUMP_NAME, TRAJECTORY_NAME, "log.lammps", "lammps.out", "yade.log", PARAMETERS_NAME, "packing.h5"):
         stale = folder / name
         if stale.is_symlink() or stale.is_file():
             stale.unlink()
