@@ -1,6 +1,7 @@
 """Campaign files: a TOML sweep of packing runs, validated before anything runs, and its plan.
 
-A campaign is the product of the lists in ``[sweep]`` times ``replicas``; each product element
+A campaign is the product of the lists in ``[sweep]`` (or the union of the products of several
+``[[sweep]]`` tables) times ``replicas``; each product element
 is a *point* with fully resolved engine parameters, a seed derived deterministically from the
 campaign seed, and a key (a hash of everything that determines its result) under which it is
 stored, so that rerunning a campaign skips what is done.
@@ -69,24 +70,26 @@ class Campaign:
     engine: str
     engine_params: dict
     timeout: float
-    sweep: dict
+    sweep: list
     analysis: dict
     model: dict
     executor: dict
 
     @property
     def points(self) -> list[Point]:
-        """Every point of the campaign, in plan order (sweep keys sorted, then replicas)."""
-        names = sorted(self.sweep)
+        """Every point of the campaign, in plan order: each ``[[sweep]]`` table in turn, the
+        product of its lists (keys sorted), each value combination `replicas` times."""
         out = []
-        for combo in itertools.product(*(self.sweep[k] for k in names)):
-            swept = dict(zip(names, combo))
-            for replica in range(self.replicas):
-                base = {**self.engine_params, **swept}
-                seed = derive_seed(self.seed, self.engine, base, replica)
-                params = GrowthParameters(**base, seed=seed)
-                key = point_key(self.engine, params, self.analysis, self.model)
-                out.append(Point(len(out), key, self.engine, params, replica, swept))
+        for table in self.sweep:
+            names = sorted(table)
+            for combo in itertools.product(*(table[k] for k in names)):
+                swept = dict(zip(names, combo))
+                for replica in range(self.replicas):
+                    base = {**self.engine_params, **swept}
+                    seed = derive_seed(self.seed, self.engine, base, replica)
+                    params = GrowthParameters(**base, seed=seed)
+                    key = point_key(self.engine, params, self.analysis, self.model)
+                    out.append(Point(len(out), key, self.engine, params, replica, swept))
         return out
 
 
@@ -154,25 +157,32 @@ def _campaign(path: Path, doc: dict) -> Campaign:
     timeout = _float(eng, "engine.timeout", "timeout", 1.0, 7 * 24 * 3600.0, default=3600.0)
     engine_params = {k: v for k, v in eng.items() if k not in ("name", "timeout")}
 
-    sweep = _table(doc, "sweep", default={})
-    _keys(sweep, "sweep", set(ENGINE_FIELDS))
-    for k, values in sweep.items():
-        if not isinstance(values, list) or not values:
-            raise InputError(f"sweep.{k} must be a non-empty list of values, got {values!r}")
-        if len(values) > MAX_POINTS:
-            raise InputError(f"sweep.{k} has {len(values)} values; at most {MAX_POINTS}")
-        if k in eng:
-            raise InputError(f"{k} is set in both [engine] and [sweep]; give it in one place")
-    total = replicas * math.prod(len(v) for v in sweep.values())
+    raw = doc.get("sweep", [{}])
+    tables = raw if isinstance(raw, list) else [raw]
+    if not tables or not all(isinstance(t, dict) for t in tables):
+        raise InputError("[sweep] must be a table, or [[sweep]] tables (the campaign is the union of their products)")
+    sweep = []
+    for number, table in enumerate(tables):
+        where = "sweep" if not isinstance(raw, list) else f"sweep[{number}]"
+        _keys(table, where, set(ENGINE_FIELDS))
+        for k, values in table.items():
+            if not isinstance(values, list) or not values:
+                raise InputError(f"{where}.{k} must be a non-empty list of values, got {values!r}")
+            if len(values) > MAX_POINTS:
+                raise InputError(f"{where}.{k} has {len(values)} values; at most {MAX_POINTS}")
+            if k in eng:
+                raise InputError(f"{k} is set in both [engine] and [{where}]; give it in one place")
+        if "n" not in eng and "n" not in table or "phi" not in eng and "phi" not in table:
+            raise InputError(f"engine.n and engine.phi (or {where}.n / {where}.phi) are required")
+        firsts = {kk: vv[0] for kk, vv in table.items()}
+        _engine_params({**engine_params, **firsts}, lambda field: f"{where}.{field}[0]" if field in table else f"engine.{field}")
+        for k, values in table.items():  # every value must make valid parameters on its own
+            for i, value in enumerate(values):
+                _engine_params({**engine_params, **firsts, k: value}, lambda field: f"{where}.{k}[{i}]")
+        sweep.append(table)
+    total = replicas * sum(math.prod(len(v) for v in t.values()) for t in sweep)
     if total > MAX_POINTS:
         raise InputError(f"the campaign has {total} points; at most {MAX_POINTS} (split it, or sweep fewer values)")
-    if "n" not in eng and "n" not in sweep or "phi" not in eng and "phi" not in sweep:
-        raise InputError("engine.n and engine.phi (or sweep.n / sweep.phi) are required")
-    for k, values in sweep.items():  # every value must make valid parameters on its own
-        for i, value in enumerate(values):
-            trial = {**{kk: vv[0] for kk, vv in sweep.items()}, **engine_params, k: value}
-            _engine_params(trial, f"sweep.{k}[{i}]")
-    _engine_params({**{kk: vv[0] for kk, vv in sweep.items()}, **engine_params}, "engine")
 
     ana = _table(doc, "analysis", default={})
     _keys(ana, "analysis", {"phi_bins", "gap_bins"})
@@ -212,11 +222,14 @@ def _campaign(path: Path, doc: dict) -> Campaign:
     return Campaign(path, name, seed, replicas, output, engine, engine_params, timeout, sweep, analysis, model, executor)
 
 
-def _engine_params(params: dict, where: str) -> GrowthParameters:
+def _engine_params(params: dict, where: Callable[[str], str]) -> GrowthParameters:
+    """GrowthParameters from `params`, or an InputError prefixed with where(field) for the
+    field the message names (its first word)."""
     try:
         return GrowthParameters(**params, seed=1)
     except InputError as exc:
-        raise InputError(f"{where}: {exc}") from None
+        field = str(exc).split(" ", 1)[0].split("[", 1)[0]
+        raise InputError(f"{where(field)}: {exc}") from None
 
 
 def _keys(table: dict, where: str, allowed: set, required: set = frozenset()) -> None:

@@ -163,9 +163,12 @@ def run_local(campaign: Campaign, points: list[Point], *, jobs: int, progress: b
                     bar.write(f"point {outcome.index} ({outcome.key}) failed: {outcome.message}", file=sys.stderr)
             collect(campaign, points)
     except BaseException:
+        workers = list((pool._processes or {}).values())  # no public handle before Python 3.14
         pool.shutdown(wait=False, cancel_futures=True)
-        for proc in list(getattr(pool, "_processes", {}).values()):
-            proc.terminate()  # SIGTERM: each worker's engine is killed with it (PDEATHSIG)
+        for proc in workers:
+            proc.terminate()  # SIGTERM: the worker unwinds and its runner kills the engine
+        for proc in workers:
+            proc.join(timeout=30)
         raise
     finally:
         bar.close()

@@ -111,17 +111,20 @@ def _dry_run(campaign, backend: str, as_json: bool) -> int:
         print_json({"campaign": campaign.name, "output": str(campaign.output), "backend": backend,
                     "points": plan, "script": None if script is None else str(script)})
         return 0
-    swept = sorted(campaign.sweep)
+    swept = sorted({k for table in campaign.sweep for k in table})
     print(f"campaign {campaign.name}: {len(points)} points, engine {campaign.engine}, backend {backend}, "
           f"output {campaign.output}")
     print("  ".join(["index", "key".ljust(16), *swept, "replica", "seed", "done"]))
     for row in plan:
-        print("  ".join([f"{row['index']:5d}", row["key"], *(f"{row[k]:g}" if isinstance(row[k], float) else str(row[k])
-                                                             for k in swept),
+        print("  ".join([f"{row['index']:5d}", row["key"], *(_cell(row.get(k, "-")) for k in swept),
                          f"{row['replica']:7d}", str(row["seed"]), "yes" if row["done"] else "no"]))
     if script is not None:
         print(f"batch script written (not submitted): {script}")
     return 0
+
+
+def _cell(value) -> str:
+    return f"{value:g}" if isinstance(value, float) else str(value)
 
 
 def _write_script(campaign, points, backend: str) -> Path:
