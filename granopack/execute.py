@@ -10,7 +10,6 @@ The local executor and the cluster's array tasks run the same :func:`run_point`.
 """
 from __future__ import annotations
 
-import ctypes
 import json
 import os
 import signal
@@ -23,6 +22,7 @@ from dataclasses import dataclass
 from multiprocessing import get_context
 from pathlib import Path
 
+from ._process import die_with_parent
 from .campaign import Campaign, Point, load
 from .errors import InputError
 
@@ -148,8 +148,8 @@ def run_local(campaign: Campaign, points: list[Point], *, jobs: int, progress: b
         bar.close()
         collect(campaign, points)
         return outcomes
-    ctx = get_context("forkserver")
-    pool = ProcessPoolExecutor(max_workers=min(jobs, len(todo)), mp_context=ctx, initializer=_die_with_parent)
+    ctx = get_context("spawn")  # workers are children of this process: PDEATHSIG ties them to it
+    pool = ProcessPoolExecutor(max_workers=min(jobs, len(todo)), mp_context=ctx, initializer=_worker_init)
     try:
         running = {pool.submit(run_point, campaign, p): p for p in todo}
         while running:
@@ -256,12 +256,10 @@ def _atomic_text(path: Path, text: str) -> None:
         raise
 
 
-def _die_with_parent() -> None:
-    """Pool initializer: SIGKILL this worker when the campaign process dies (Linux prctl)."""
-    libc = ctypes.CDLL(None, use_errno=True)
-    libc.prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
-    if os.getppid() == 1:  # the parent died before prctl took effect
-        os._exit(1)
+def _worker_init() -> None:
+    """Pool initializer: the worker dies with the campaign process (and its engine with it);
+    Ctrl-C is left to the campaign process, SIGTERM unwinds through the runner."""
+    die_with_parent()
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the main process's to handle
     signal.signal(signal.SIGTERM, _exit_on_term)
 

@@ -18,6 +18,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from granopack._process import die_with_parent
 from granopack.engines import GrowthParameters, input_name, render
 from granopack.errors import InputError
 
@@ -209,7 +210,8 @@ def run_process(command: list[str], *, cwd: Path, log_path: Path, timeout: float
     """Run `command` in `cwd`, stdout and stderr into `log_path`, under a wall-clock timeout.
 
     The process gets its own session (process group); on timeout the whole group gets SIGTERM,
-    then SIGKILL two seconds later, so mpirun's ranks and YADE's threads go too.
+    then SIGKILL two seconds later, so mpirun's ranks and YADE's threads go too. It is also
+    killed by the kernel if this process dies (`die_with_parent`), so no engine outlives it.
 
     Returns
     -------
@@ -224,7 +226,7 @@ def run_process(command: list[str], *, cwd: Path, log_path: Path, timeout: float
     with open(log_path, "wb") as log:
         proc = subprocess.Popen(
             command, cwd=cwd, stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
-            env=env, start_new_session=True,
+            env=env, start_new_session=True, preexec_fn=die_with_parent,
         )
         try:
             rc = proc.wait(timeout=timeout)

@@ -67,11 +67,35 @@ def engines_running_in(folder: Path) -> list[int]:
     return found
 
 
-def wait_until_gone(folder: Path, timeout: float = 15.0) -> list[int]:
+def descendants(pid: int) -> set[int]:
+    """Every living process below `pid` (workers, their engines, helper processes)."""
+    parents = {}
+    for proc in Path("/proc").iterdir():
+        if not proc.name.isdigit():
+            continue
+        try:
+            stat = (proc / "stat").read_text()
+        except OSError:
+            continue
+        fields = stat.rsplit(")", 1)[1].split()
+        if fields[0] != "Z":
+            parents[int(proc.name)] = int(fields[1])
+    found, frontier = set(), {pid}
+    while frontier:
+        frontier = {child for child, parent in parents.items() if parent in frontier} - found
+        found |= frontier
+    return found
+
+
+def wait_until_gone(pids: set[int], timeout: float = 3.0) -> set[int]:
     deadline = time.monotonic() + timeout
-    while (left := engines_running_in(folder)) and time.monotonic() < deadline:
-        time.sleep(0.2)
-    return left
+    while time.monotonic() < deadline:
+        alive = {p for p in pids if Path(f"/proc/{p}").exists()
+                 and Path(f"/proc/{p}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"}
+        if not alive:
+            return alive
+        time.sleep(0.1)
+    return alive
 
 
 def test_local_campaign_end_to_end(tmp_path, capsys):
@@ -164,10 +188,17 @@ def _wait_for_results(folder: Path, count: int, proc: subprocess.Popen, timeout:
 
 @pytest.mark.parametrize("how", ["SIGKILL", "SIGINT"])
 def test_killed_campaign_loses_nothing_and_the_rerun_completes(tmp_path, how):
+    # slow growth (seconds per point) so that an engine is running when the campaign dies
     path = campaign_file(tmp_path, phis=(0.70, 0.72, 0.74), replicas=2)
+    path.write_text(path.read_text().replace("growth_steps = 4000", "growth_steps = 80000").replace("n = 300", "n = 1000"))
     out = tmp_path / "out"
     proc = _start(path)
     _wait_for_results(out, 1, proc)
+    deadline = time.monotonic() + 60
+    while not engines_running_in(out / "runs"):
+        assert time.monotonic() < deadline and proc.poll() is None
+        time.sleep(0.02)
+    below = descendants(proc.pid)  # workers and their engines
     if how == "SIGKILL":
         os.kill(proc.pid, signal.SIGKILL)  # the campaign process alone, as the OOM killer would
         proc.wait(timeout=30)
@@ -175,7 +206,8 @@ def test_killed_campaign_loses_nothing_and_the_rerun_completes(tmp_path, how):
         os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C: the terminal signals the whole group
         proc.wait(timeout=30)
         assert proc.returncode == 130
-    assert wait_until_gone(out) == [], "workers or engines survived the campaign process"
+    assert not wait_until_gone(below), "workers or engines survived the campaign process"
+    assert not engines_running_in(out / "runs")
     finished = {p.parent.name for p in out.glob("runs/*/result.h5")}
     assert finished
     if (out / "campaign.h5").exists():
