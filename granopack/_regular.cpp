@@ -72,13 +72,19 @@ static py::tuple regular_triangulation(Doubles xy, Doubles weights, std::int64_t
                     face_rows.insert(face_rows.end(), {a, b, d});
                 }
             }
-            for (auto e = rt.finite_edges_begin(); e != rt.finite_edges_end(); ++e) {
-                const auto f = e->first;
-                const int k = e->second;
-                const auto u = f->vertex(RT::cw(k))->info();
-                const auto v = f->vertex(RT::ccw(k))->info();
-                if (u >= n_primary && v >= n_primary) continue;
-                edge_rows.insert(edge_rows.end(), {u, v, f->info(), f->neighbor(k)->info()});
+            // Each edge once, from the face with the lower number (or the finite one), in face
+            // order: CGAL's own edge iterator picks the side by face address, which would make
+            // the order, and so the rounding of the areas, differ from one call to the next.
+            for (auto f = rt.finite_faces_begin(); f != rt.finite_faces_end(); ++f) {
+                if (f->info() < 0) continue;
+                for (int k = 0; k < 3; ++k) {
+                    const auto u = f->vertex(RT::cw(k))->info();
+                    const auto v = f->vertex(RT::ccw(k))->info();
+                    if (u >= n_primary && v >= n_primary) continue;
+                    const auto g = f->neighbor(k)->info();
+                    if (g >= 0 && g < f->info()) continue;
+                    edge_rows.insert(edge_rows.end(), {u, v, f->info(), g});
+                }
             }
         }
     }

@@ -70,6 +70,7 @@ class Campaign:
     engine: str
     engine_params: dict
     timeout: float
+    template_dir: Path | None
     sweep: list
     analysis: dict
     model: dict
@@ -150,12 +151,17 @@ def _campaign(path: Path, doc: dict) -> Campaign:
     output = output if output.is_absolute() else (path.resolve().parent / output)
 
     eng = _table(doc, "engine")
-    _keys(eng, "engine", {"name", "timeout", *ENGINE_FIELDS}, required={"name"})
+    _keys(eng, "engine", {"name", "timeout", "template_dir", *ENGINE_FIELDS}, required={"name"})
     engine = _string(eng, "engine.name", "name")
     if engine not in ENGINES:
         raise InputError(f"engine.name must be one of {', '.join(ENGINES)}, got {engine!r}")
     timeout = _float(eng, "engine.timeout", "timeout", 1.0, 7 * 24 * 3600.0, default=3600.0)
-    engine_params = {k: v for k, v in eng.items() if k not in ("name", "timeout")}
+    template_dir = None
+    if "template_dir" in eng:
+        template_dir = path.resolve().parent / _string(eng, "engine.template_dir", "template_dir")
+        if not template_dir.is_dir():
+            raise InputError(f"engine.template_dir: {template_dir} is not a folder")
+    engine_params = {k: v for k, v in eng.items() if k not in ("name", "timeout", "template_dir")}
 
     raw = doc.get("sweep", [{}])
     tables = raw if isinstance(raw, list) else [raw]
@@ -219,7 +225,8 @@ def _campaign(path: Path, doc: dict) -> Campaign:
 
         executor = {"kind": kind, "jobs": jobs,
                     "batch": BatchSettings.from_table(executor, base_dir=path.resolve().parent, extra_keys=("jobs",))}
-    return Campaign(path, name, seed, replicas, output, engine, engine_params, timeout, sweep, analysis, model, executor)
+    return Campaign(path, name, seed, replicas, output, engine, engine_params, timeout, template_dir, sweep,
+                    analysis, model, executor)
 
 
 def _engine_params(params: dict, where: Callable[[str], str]) -> GrowthParameters:

@@ -98,7 +98,8 @@ def run_point(campaign: Campaign, point: Point, *, ranks: int = 1) -> Outcome:
     (folder / ERROR_NAME).unlink(missing_ok=True)
     log_tail = ""
     try:
-        result = runners.run(point.engine, point.params, folder, np=ranks, timeout=campaign.timeout)
+        result = runners.run(point.engine, point.params, folder, np=ranks, timeout=campaign.timeout,
+                             template_dir=campaign.template_dir)
         pooled = pool([measure(result.packing())])
         model = campaign.model
         predictions = predict_families(

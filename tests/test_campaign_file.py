@@ -131,6 +131,14 @@ def test_several_sweep_tables_make_the_union_of_their_products(tmp_path):
         load(write(tmp_path, text.replace("mu = [0.85]\nphi = [0.70]", "mu = [0.85]\nphi = [7.0]")))
 
 
+def test_engine_template_folder_is_relative_to_the_campaign_file(tmp_path):
+    (tmp_path / "mine" / "lammps").mkdir(parents=True)
+    c = load(write(tmp_path, BASE.replace("growth_steps = 2000", 'growth_steps = 2000\ntemplate_dir = "mine"')))
+    assert c.template_dir == tmp_path / "mine"
+    with pytest.raises(InputError, match=r"engine.template_dir: .*nowhere is not a folder"):
+        load(write(tmp_path, BASE.replace("growth_steps = 2000", 'growth_steps = 2000\ntemplate_dir = "nowhere"')))
+
+
 def test_unreadable_and_malformed_files(tmp_path):
     with pytest.raises(InputError, match=r"no such campaign file"):
         load(tmp_path / "missing.toml")

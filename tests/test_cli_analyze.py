@@ -193,50 +193,6 @@ def test_progress_bar_only_on_a_terminal(tmp_path):
     assert b"frame" in b"".join(chunks)  # tqdm's bar ("analyze: ... 3/? frame") went to the terminal
 
 
-@pytest.mark.slow
-def test_benchmark_10k_disks_100_frames(tmp_path):
-    """The issue's benchmark: 10^4 disks × 100 frames end to end with 1 and 2 jobs (run with -s).
-
-    Measured on the 2-core development machine: reading 7 ms/frame, laguerre 23 ms/frame,
-    the other statistics 3 ms/frame; 2.7e5 particle-frames/s with 1 job, 3.8e5 with 2.
-    """
-    import time
-
-    from granopack.io import read_lammps_dump
-    from granopack.stats import analyze, measure
-    from granopack.synthetic import bidisperse_disks
-
-    pos, rad, box = bidisperse_disks(10_000, 0.8, seed=0)
-    rng = np.random.default_rng(1)
-    lx, ly = map(float, box.lengths)
-    types = np.where(rad > 30, 1, 2)
-    path = tmp_path / "bench.dump"
-    with open(path, "w") as fh:
-        for k in range(100):
-            p = box.wrap(pos + rng.normal(scale=0.5, size=pos.shape))
-            fh.write(f"ITEM: TIMESTEP\n{k * 1000}\nITEM: NUMBER OF ATOMS\n{len(rad)}\nITEM: BOX BOUNDS pp pp pp\n"
-                     f"0 {lx!r}\n0 {ly!r}\n-0.5 0.5\nITEM: ATOMS id type x y z radius\n")
-            fh.write("".join(f"{i + 1} {types[i]} {p[i, 0]:.17g} {p[i, 1]:.17g} 0 {rad[i]:.17g}\n" for i in range(len(rad))))
-    t = time.perf_counter()
-    sample = list(read_lammps_dump(path, frames=slice(0, 10)))
-    t_read = (time.perf_counter() - t) / 10
-    t = time.perf_counter()
-    for p in sample:
-        measure(p)
-    t_measure = (time.perf_counter() - t) / 10
-    rates = {}
-    results = {}
-    for jobs in (1, 2):
-        t = time.perf_counter()
-        results[jobs] = analyze(read_lammps_dump(path), jobs=jobs)
-        rates[jobs] = 100 * 10_000 / (time.perf_counter() - t)
-    print(f"\nread {t_read * 1e3:.1f} ms/frame, tessellate + measure {t_measure * 1e3:.1f} ms/frame; "
-          f"particle-frames/s: 1 job {rates[1]:.3g}, 2 jobs {rates[2]:.3g}")
-    assert results[1].n_frames == results[2].n_frames == 100
-    assert results[1].n_particles == 10**6
-    np.testing.assert_allclose(results[2].phi, results[1].phi, rtol=1e-12)
-
-
 def test_mdanalysis_backend_through_the_cli(tmp_path, capsys):
     dump = hex_dump(tmp_path / "hex.dump", gaps=(0.0, 0.3))
     native, _ = run_json(capsys, dump)

@@ -284,3 +284,16 @@ def test_bounded_permutation_invariance_and_conservation(seed, n):
     perm = rng.permutation(n)
     permuted = laguerre(pos[perm], rad[perm], box)
     np.testing.assert_allclose(permuted.areas, ref.areas[perm], rtol=1e-9, atol=1e-13)
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_repeated_calls_give_bitwise_identical_results(workers):
+    # CGAL's edge iterator orders edges by face address; the extension must not depend on it,
+    # or a campaign's numbers would depend on what the process computed before.
+    pos, rad, box = bidisperse_disks(3000, 0.74, seed=2)
+    first = laguerre(pos, rad, box, workers=workers)
+    for _ in range(3):
+        again = laguerre(pos, rad, box, workers=workers)
+        assert first.areas.tobytes() == again.areas.tobytes()
+        assert first.edge_lengths.tobytes() == again.edge_lengths.tobytes()
+        np.testing.assert_array_equal(first.pairs, again.pairs)
