@@ -111,8 +111,43 @@ def _readonly(a) -> np.ndarray:
     return a
 
 
+class _Moments:
+    """φ̄, σ², s̄/r_S, std(s)/r_S, n̄ and ⟨|ψ6|⟩ of the samples ``phi``, ``gaps``,
+    ``neighbours`` and ``psi6`` (NaN where there are none), gaps in units of ``r_small``."""
+
+    @property
+    def phi_mean(self) -> float:
+        """φ̄, the mean local area fraction (NaN if no particle counts)."""
+        return _mean(self.phi)
+
+    @property
+    def phi_var(self) -> float:
+        """σ² = ⟨(φ − φ̄)²⟩, the population variance of φ (as the paper)."""
+        return _var(self.phi)
+
+    @property
+    def s_mean_rs(self) -> float:
+        """s̄ / r_S, the mean gap in units of the smallest radius."""
+        return _mean(self.gaps) / self.r_small
+
+    @property
+    def s_std_rs(self) -> float:
+        """std(s) / r_S (ddof = 0)."""
+        return math.sqrt(_var(self.gaps)) / self.r_small
+
+    @property
+    def n_mean(self) -> float:
+        """n̄, the mean neighbour count."""
+        return _mean(self.neighbours)
+
+    @property
+    def psi6_local(self) -> float:
+        """Mean of |ψ6_i| (1 on a triangular lattice)."""
+        return _mean(np.abs(self.psi6))
+
+
 @dataclass(frozen=True, eq=False)
-class FrameStats:
+class FrameStats(_Moments):
     """The local statistics of one frame (returned by :func:`measure`; arrays read-only).
 
     Attributes
@@ -163,36 +198,6 @@ class FrameStats:
     def n_counted(self) -> int:
         """Number of counted particles K."""
         return int(self.phi.size)
-
-    @property
-    def phi_mean(self) -> float:
-        """φ̄, the mean local area fraction of this frame (NaN if no particle counts)."""
-        return _mean(self.phi)
-
-    @property
-    def phi_var(self) -> float:
-        """σ², the population variance of φ in this frame."""
-        return _var(self.phi)
-
-    @property
-    def s_mean_rs(self) -> float:
-        """Mean gap in units of this frame's r_S."""
-        return _mean(self.gaps) / self.r_small
-
-    @property
-    def s_std_rs(self) -> float:
-        """Standard deviation (ddof = 0) of the gaps in units of this frame's r_S."""
-        return math.sqrt(_var(self.gaps)) / self.r_small
-
-    @property
-    def n_mean(self) -> float:
-        """Mean neighbour count of the counted particles."""
-        return _mean(self.neighbours)
-
-    @property
-    def psi6_local(self) -> float:
-        """Mean of |ψ6_i| (1 on a triangular lattice)."""
-        return _mean(np.abs(self.psi6))
 
     @property
     def psi6_global(self) -> float:
@@ -353,7 +358,7 @@ class Histogram:
 
 
 @dataclass(frozen=True, eq=False)
-class PooledStats:
+class PooledStats(_Moments):
     """Samples of many frames pooled into one ensemble (from :func:`pool` or :func:`analyze`).
 
     Attributes
@@ -409,36 +414,6 @@ class PooledStats:
     def r_small(self) -> float:
         """r_S: the smallest radius of all particles of all frames (length unit)."""
         return min((f.r_small for f in self.frames), default=math.nan)
-
-    @property
-    def phi_mean(self) -> float:
-        """φ̄ over the pooled samples."""
-        return _mean(self.phi)
-
-    @property
-    def phi_var(self) -> float:
-        """σ² = ⟨(φ − φ̄)²⟩ over the pooled samples (population variance)."""
-        return _var(self.phi)
-
-    @property
-    def s_mean_rs(self) -> float:
-        """s̄ / r_S over the pooled gaps."""
-        return _mean(self.gaps) / self.r_small
-
-    @property
-    def s_std_rs(self) -> float:
-        """std(s) / r_S over the pooled gaps (ddof = 0)."""
-        return math.sqrt(_var(self.gaps)) / self.r_small
-
-    @property
-    def n_mean(self) -> float:
-        """n̄, the mean neighbour count over the pooled samples."""
-        return _mean(self.neighbours)
-
-    @property
-    def psi6_local(self) -> float:
-        """Mean |ψ6_i| over the pooled samples."""
-        return _mean(np.abs(self.psi6))
 
     @cached_property
     def large(self) -> np.ndarray:
