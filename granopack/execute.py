@@ -14,7 +14,6 @@ import json
 import os
 import signal
 import sys
-import tempfile
 import time
 import traceback
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -25,11 +24,15 @@ from pathlib import Path
 from ._process import die_with_parent
 from .campaign import Campaign, Point, load
 from .errors import InputError
+from .store import atomic_text
 
 RESULT_NAME = "result.h5"
 ERROR_NAME = "error.json"
 CAMPAIGN_FILE = "campaign.h5"
 PLAN_COPY = "campaign.toml"
+#: Seconds between two merges of campaign.h5 while points are running (the result files are
+#: the record; the merge is a convenience and rewrites the whole file).
+MERGE_EVERY_S = 30.0
 #: compare.predict_families' name of each campaign gap family.
 FAMILY_KEYS = {"empirical": "exp", "empirical-cut": "exp_cut", "exponential": "exponential", "delta": "delta"}
 
@@ -66,7 +69,7 @@ def prepare(campaign: Campaign) -> list[Point]:
     (campaign.output / "runs").mkdir(exist_ok=True)
     copy = campaign.output / PLAN_COPY
     if campaign.path.resolve() != copy.resolve():
-        _atomic_text(copy, campaign.path.read_text(encoding="utf-8"))
+        atomic_text(copy, campaign.path.read_text(encoding="utf-8"))
     return points
 
 
@@ -129,15 +132,16 @@ def run_point(campaign: Campaign, point: Point, *, ranks: int = 1) -> Outcome:
         record = {"key": point.key, "index": point.index, "error": message, "type": kind,
                   "log_tail": log_tail, "parameters": point.params.to_dict(), "swept": point.swept,
                   "wall_s": time.perf_counter() - start}
-        _atomic_text(folder / ERROR_NAME, json.dumps(record, indent=1, sort_keys=True) + "\n")
+        atomic_text(folder / ERROR_NAME, json.dumps(record, indent=1, sort_keys=True) + "\n")
         return Outcome(point.index, point.key, "failed", message, time.perf_counter() - start)
 
 
 def run_local(campaign: Campaign, points: list[Point], *, jobs: int, progress: bool) -> list[Outcome]:
     """Run the points that are not done in a process pool of `jobs` workers.
 
-    Merges the campaign file after every finished point. Workers (and their engines) die with
-    this process, even on SIGKILL, so a rerun never races a leftover of an earlier one.
+    Merges the campaign file every `MERGE_EVERY_S` seconds, at the end and on an interrupt.
+    Workers (and their engines) die with this process, even on SIGKILL, so a rerun never races
+    a leftover of an earlier one.
     """
     from tqdm import tqdm
 
@@ -151,6 +155,7 @@ def run_local(campaign: Campaign, points: list[Point], *, jobs: int, progress: b
         return outcomes
     ctx = get_context("spawn")  # workers are children of this process: PDEATHSIG ties them to it
     pool = ProcessPoolExecutor(max_workers=min(jobs, len(todo)), mp_context=ctx, initializer=_worker_init)
+    last_merge = time.monotonic()
     try:
         running = {pool.submit(run_point, campaign, p): p for p in todo}
         while running:
@@ -162,18 +167,22 @@ def run_local(campaign: Campaign, points: list[Point], *, jobs: int, progress: b
                 bar.update(1)
                 if outcome.status == "failed":
                     bar.write(f"point {outcome.index} ({outcome.key}) failed: {outcome.message}", file=sys.stderr)
-            collect(campaign, points)
+            if running and time.monotonic() - last_merge > MERGE_EVERY_S:
+                collect(campaign, points)
+                last_merge = time.monotonic()
     except BaseException:
         workers = list((pool._processes or {}).values())  # no public handle before Python 3.14
         pool.shutdown(wait=False, cancel_futures=True)
         for proc in workers:
-            proc.terminate()  # SIGTERM: the worker unwinds and its runner kills the engine
+            proc.terminate()  # SIGTERM: the worker and its engine end at once
         for proc in workers:
             proc.join(timeout=30)
+        collect(campaign, points)  # what finished is in campaign.h5 too
         raise
     finally:
         bar.close()
     pool.shutdown(wait=True)
+    collect(campaign, points)
     return sorted(outcomes, key=lambda o: o.index)
 
 
@@ -243,28 +252,16 @@ def _tail_of(folder: Path, lines: int = 20) -> str:
     return "\n".join(text[-lines:])
 
 
-def _atomic_text(path: Path, text: str) -> None:
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
 def _worker_init() -> None:
     """Pool initializer: the worker dies with the campaign process (and its engine with it);
-    Ctrl-C is left to the campaign process, SIGTERM unwinds through the runner."""
+    Ctrl-C is left to the campaign process, SIGTERM ends the worker and its engine at once."""
     die_with_parent()
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the main process's to handle
     signal.signal(signal.SIGTERM, _exit_on_term)
 
 
 def _exit_on_term(signum, frame):
-    raise SystemExit(128 + signum)  # unwinds through the runner, which kills its engine
+    # Leave at once: an exception would be caught by the pool's worker loop, which would then
+    # start the next queued point. The engine dies with this process (its PDEATHSIG).
+    os._exit(128 + signum)
 

@@ -106,10 +106,11 @@ def plot_p_s(curves: dict, path, *, bins: int = 50, by_species: bool = False) ->
     fig, ax = _figure()
     for label, pooled in curves.items():
         h = pooled.p_s(bins=bins)
-        line, = ax.plot(h.centres, h.density, "-", label=label)
+        ax.plot(h.centres, h.density, "-", label=label)
         if by_species and len(h.parts) > 1:
+            prefix = f"{label}: " if len(curves) > 1 else ""
             for name, part in h.parts.items():
-                ax.plot(h.centres, part, "--", lw=0.8, label=f"{label}, types {name}")
+                ax.plot(h.centres, part, "--", lw=0.8, label=f"{prefix}types {name} (part of P)")
     ax.set_yscale("log")
     ax.set_xlabel("s / r_S")
     ax.set_ylabel("P(s / r_S)")
@@ -122,7 +123,8 @@ def campaign_report(folder) -> dict:
 
     Reads ``<folder>/campaign.h5``. Returns the summary (the ``granopack report --json``
     object): ``points``, ``intercept``, ``intercept_err``, ``slope``, ``slope_err``,
-    ``failed``, ``figures``, ``report`` and ``runs`` (per point ``phi_target``, ``mu``,
+    ``failed``, ``figures``, ``report``, ``by_mu`` (the same fit for each friction with at
+    least three points) and ``runs`` (per point ``phi_target``, ``mu``,
     ``seed``, ``phi_mean``, ``phi_var``, ``s_mean_rs``, ``s_std_rs``, ``n_mean``, ``key``,
     ``replica``, and the model's ``phi_mean``/``phi_var`` per gap family).
     """
@@ -158,25 +160,44 @@ def campaign_report(folder) -> dict:
         title="granocentric model, four P(s) families"))
     order = np.argsort(x)
     median = points[order[len(order) // 2]]
-    figures.append(plot_p_phi(median.analysis.pooled, folder / FIGURES[2]))
+    pooled = median.analysis.pooled
+    bins = median.analysis.parameters.get("analysis", {})
+    figures.append(plot_p_phi(pooled, folder / FIGURES[2], bins=bins.get("phi_bins", 50),
+                              title=f"median point: {_describe(median)}\n"
+                                    f"φ̄ = {pooled.phi_mean:.4f}, σ² = {pooled.phi_var:.3g}"))
     lo, hi = points[order[0]], points[order[-1]]
-    figures.append(plot_p_s({f"φ̄ = {p.analysis.pooled.phi_mean:.3f}": p.analysis.pooled for p in (lo, hi)},
-                            folder / FIGURES[3]))
+    figures.append(plot_p_s({f"φ̄ = {p.analysis.pooled.phi_mean:.3f} ({_describe(p)})": p.analysis.pooled
+                             for p in (lo, hi)}, folder / FIGURES[3], bins=bins.get("gap_bins", 50)))
     figures.append(_gap_figure(runs, folder / FIGURES[4]))
+    by_mu = {}
+    for mu in sorted({r["mu"] for r in runs}):
+        sel = [r for r in runs if r["mu"] == mu]
+        xs = np.array([r["phi_mean"] for r in sel])
+        if len(sel) >= 3 and np.ptp(xs) > 0:
+            f = fit_variance_line(xs, [r["phi_var"] for r in sel])
+            by_mu[f"{mu:g}"] = {"points": f.points, "intercept": f.intercept, "intercept_err": f.intercept_err,
+                                "slope": f.slope, "slope_err": f.slope_err}
     summary = {
         "campaign": str(attrs.get("campaign_name", "")), "points": len(runs), "failed": len(failures),
         "planned": int(attrs.get("n_points", len(runs))),
         "intercept": fit.intercept if fit else None, "intercept_err": fit.intercept_err if fit else None,
-        "slope": fit.slope if fit else None, "slope_err": fit.slope_err if fit else None,
+        "slope": fit.slope if fit else None, "slope_err": fit.slope_err if fit else None, "by_mu": by_mu,
         "figures": [str(f) for f in figures], "report": str(folder / REPORT_NAME), "runs": runs,
     }
     _write_markdown(folder / REPORT_NAME, summary, fit, families)
     return summary
 
 
+def _describe(point) -> str:
+    m = point.meta
+    return f"Φ = {float(m['phi_target']):g}, μ = {float(m['mu']):g}, seed {int(m['seed'])}"
+
+
 def _family_label(family: str) -> str:
-    return {"empirical": "P^exp(s)", "empirical-cut": "P^exp,cut(s)", "exponential": "P^λ(s)",
-            "delta": "P^δ(s)"}.get(family, family)
+    """The paper's symbol, with the campaign's name of the family."""
+    symbol = {"empirical": "P^exp(s)", "empirical-cut": "P^exp,cut(s)", "exponential": "P^λ(s)",
+              "delta": "P^δ(s)"}.get(family)
+    return f"{symbol} {family}" if symbol else family
 
 
 def _variance_figure(runs, fit: LineFit | None, path) -> str:
@@ -198,9 +219,11 @@ def _variance_figure(runs, fit: LineFit | None, path) -> str:
 
 def _gap_figure(runs, path) -> str:
     fig, ax = _figure()
-    x = [r["phi_mean"] for r in runs]
-    ax.plot(x, [r["s_mean_rs"] for r in runs], "o", mfc="none", label="s̄ / r_S")
-    ax.plot(x, [r["s_std_rs"] for r in runs], "s", mfc="none", label="std(s) / r_S")
+    for marker, mu in zip("os^Dv<>", sorted({r["mu"] for r in runs})):
+        sel = [r for r in runs if r["mu"] == mu]
+        x = [r["phi_mean"] for r in sel]
+        line, = ax.plot(x, [r["s_mean_rs"] for r in sel], marker, mfc="none", label=f"s̄ / r_S, μ = {mu:g}")
+        ax.plot(x, [r["s_std_rs"] for r in sel], marker, color=line.get_color(), label=f"std(s) / r_S, μ = {mu:g}")
     ax.set_xlabel("φ̄")
     ax.set_ylabel("gap / r_S")
     ax.legend(frameon=False)
@@ -218,12 +241,17 @@ def _write_markdown(path: Path, summary: dict, fit: LineFit | None, families: li
             f"φ(σ² = 0) = **{fit.intercept:.4f} ± {fit.intercept_err:.4f}** "
             "(Puckett, Lechenault & Daniels 2011: 0.842 ± 0.002).", "",
         ]
+    if summary["by_mu"]:
+        lines += ["Fitted for each friction alone:", "", "| μ | points | φ(σ² = 0) | slope |", "|---|---|---|---|"]
+        lines += [f"| {mu} | {f['points']} | {f['intercept']:.4f} ± {f['intercept_err']:.4f} | "
+                  f"{f['slope']:.4g} ± {f['slope_err']:.2g} |" for mu, f in summary["by_mu"].items()]
+        lines.append("")
     lines += [f"![{name}]({name})" for name in FIGURES] + [""]
-    head = ["φ target", "μ", "seed", "φ̄", "σ²", "s̄/r_S", "std(s)/r_S", "n̄"] + [f"σ² {f}" for f in families]
+    head = ["Φ target", "μ", "seed", "φ̄", "σ²", "s̄/r_S", "std(s)/r_S"] + [f"σ² model, {f}" for f in families]
     lines += ["## Points", "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in summary["runs"]:
         cells = [f"{r['phi_target']:g}", f"{r['mu']:g}", str(r["seed"]), f"{r['phi_mean']:.4f}",
-                 f"{r['phi_var']:.3e}", f"{r['s_mean_rs']:.3f}", f"{r['s_std_rs']:.3f}", f"{r['n_mean']:.3f}"]
+                 f"{r['phi_var']:.3e}", f"{r['s_mean_rs']:.3f}", f"{r['s_std_rs']:.3f}"]
         cells += [f"{r['model'][f]['phi_var']:.3e}" if f in r["model"] else "–" for f in families]
         lines.append("| " + " | ".join(cells) + " |")
     path.write_text("\n".join(lines) + "\n", encoding="utf-8")

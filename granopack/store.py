@@ -24,7 +24,7 @@ from .errors import InputError
 from .stats import SUMMARY_KEYS, FrameInfo, PooledStats
 
 __all__ = ["FORMAT", "SCHEMA_VERSION", "Analysis", "Run", "write_analysis", "read_analysis", "read_gaps",
-           "sha256_file", "atomic_h5", "PointResult", "write_point", "read_point", "write_campaign",
+           "sha256_file", "atomic_h5", "atomic_text", "PointResult", "write_point", "read_point", "write_campaign",
            "read_campaign", "CAMPAIGN_FORMAT"]
 
 #: Value of the root attribute ``format``.
@@ -142,22 +142,14 @@ def write_analysis(path, pooled: PooledStats, *, parameters: dict | None = None,
 
 
 @contextlib.contextmanager
-def atomic_h5(path):
-    """Write an HDF5 file atomically: yields an open h5py.File on a temporary file in the
-    same folder; on success sets the root attribute ``complete`` last, fsyncs, and renames it
-    over `path`. On any error the temporary file is removed and `path` is untouched.
-
-    Raises
-    ------
-    InputError
-        If the folder does not exist, `path` is a folder, or the disk refuses the write.
-    """
-    import h5py
-
+def _atomic_file(path):
+    """Yield a temporary file name in `path`'s folder; on success fsync it, give it the
+    permissions a plain new file would have (umask applied), rename it over `path` and fsync
+    the folder. On any error the temporary file is removed and `path` is untouched."""
     target = os.path.abspath(os.fspath(path))
     folder = os.path.dirname(target)
     if os.path.isdir(target):
-        raise InputError(f"{os.fspath(path)} is a directory; expected an output file name like out.h5")
+        raise InputError(f"{os.fspath(path)} is a directory; expected an output file name")
     if not os.path.isdir(folder):
         raise InputError(f"cannot write {os.fspath(path)}: folder {folder} does not exist")
     try:
@@ -166,12 +158,12 @@ def atomic_h5(path):
         raise InputError(f"cannot write in {folder}: {exc.strerror or exc}") from None
     os.close(fd)
     try:
-        with h5py.File(tmp, "w") as h5:
-            yield h5
-            h5.flush()
-            h5.attrs["complete"] = True  # last: a reader accepts nothing without it
+        yield tmp
         with open(tmp, "rb+") as fh:
             os.fsync(fh.fileno())
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; results are often shared
         os.replace(tmp, target)
         tmp = None
         dir_fd = os.open(folder, os.O_RDONLY)
@@ -184,6 +176,33 @@ def atomic_h5(path):
     finally:
         if tmp is not None and os.path.exists(tmp):
             os.unlink(tmp)
+
+
+@contextlib.contextmanager
+def atomic_h5(path):
+    """Write an HDF5 file atomically: yields an open h5py.File on a temporary file in the
+    same folder; on success sets the root attribute ``complete`` last, fsyncs, and renames it
+    over `path`. On any error the temporary file is removed and `path` is untouched.
+
+    Raises
+    ------
+    InputError
+        If the folder does not exist, `path` is a folder, or the disk refuses the write.
+    """
+    import h5py
+
+    with _atomic_file(path) as tmp:
+        with h5py.File(tmp, "w") as h5:
+            yield h5
+            h5.flush()
+            h5.attrs["complete"] = True  # last: a reader accepts nothing without it
+
+
+def atomic_text(path, text: str) -> None:
+    """Write a text file atomically (same guarantees as :func:`atomic_h5`)."""
+    with _atomic_file(path) as tmp:
+        with open(tmp, "w", encoding="utf-8") as fh:
+            fh.write(text)
 
 
 def _unit(kind: str, length_unit: str | None) -> str:
@@ -480,8 +499,11 @@ def write_point(path, pooled: PooledStats, *, meta: dict, models: dict, paramete
             g.attrs["gaps"] = result.gaps.label
             g.attrs["redistribute"] = result.redistribute
             g.attrs["construction"] = result.construction
-            g.create_dataset("phi", data=result.phi).attrs["unit"] = "1"
-            g.create_dataset("n", data=result.n).attrs["unit"] = "1"
+            for name, data, desc in (("phi", result.phi, "local area fraction of each model sample"),
+                                     ("n", result.n.astype(np.int16), "neighbour count of each model sample")):
+                ds = g.create_dataset(name, data=data)
+                ds.attrs["unit"] = "1"
+                ds.attrs["description"] = desc
 
 
 def read_point(path) -> PointResult:

@@ -203,9 +203,13 @@ def test_killed_campaign_loses_nothing_and_the_rerun_completes(tmp_path, how):
         os.kill(proc.pid, signal.SIGKILL)  # the campaign process alone, as the OOM killer would
         proc.wait(timeout=30)
     else:
+        started = {p.name for p in (out / "runs").iterdir()}
         os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C: the terminal signals the whole group
         proc.wait(timeout=30)
         assert proc.returncode == 130
+        assert {p.name for p in (out / "runs").iterdir()} == started, "a point started after Ctrl-C"
+        _, merged, _ = read_campaign(out / "campaign.h5")  # and what finished was merged
+        assert {p.key for p in merged} == {p.parent.name for p in out.glob("runs/*/result.h5")}
     assert not wait_until_gone(below), "workers or engines survived the campaign process"
     assert not engines_running_in(out / "runs")
     finished = {p.parent.name for p in out.glob("runs/*/result.h5")}

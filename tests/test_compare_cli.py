@@ -96,7 +96,7 @@ def test_cut_keeps_gaps_below_r_small(capsys, wide_hex_file):
 def test_negative_gaps_of_overlapping_disks(capsys, random_file):
     gaps, radii = file_gaps(random_file)
     assert (gaps < 0).any()  # the synthetic packings keep some overlaps
-    assert main(["model", "--gaps", f"empirical:{random_file}"]) == 2
+    assert main(["model", "--gaps", f"empirical:{random_file}", "--negative-gaps", "error"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and f"{(gaps < 0).sum()} of {gaps.size} are negative" in err
     assert "--negative-gaps" in err
@@ -104,6 +104,8 @@ def test_negative_gaps_of_overlapping_disks(capsys, random_file):
     assert drop["s_mean"] == pytest.approx(gaps[gaps >= 0].mean(), rel=1e-12)
     clip = model_json(capsys, "--gaps", f"empirical:{random_file}", "--negative-gaps", "clip", "--samples", "500")
     assert clip["s_mean"] == pytest.approx(np.maximum(gaps, 0).mean(), rel=1e-12)
+    default = model_json(capsys, "--gaps", f"empirical:{random_file}", "--samples", "500")
+    assert default == clip  # overlaps count as contacts unless told otherwise
     cut = model_json(capsys, "--gaps", f"empirical:{random_file}:cut", "--negative-gaps", "clip", "--samples", "500")
     g = np.maximum(gaps, 0)
     assert cut["s_mean"] == pytest.approx(g[g < radii.min()].mean(), rel=1e-12)
@@ -165,8 +167,8 @@ def test_compare_runs_use_their_own_radii(capsys, random_file, tmp_path):
     assert table.count("P^exp,cut(s)") == 2 and "run 1:" in table
 
 
-def test_compare_refuses_negative_gaps_by_default(capsys, random_file):
-    assert main(["compare", str(random_file)]) == 2
+def test_compare_refuses_negative_gaps_when_told(capsys, random_file):
+    assert main(["compare", str(random_file), "--negative-gaps", "error"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "run 0" in err and "--negative-gaps" in err
 

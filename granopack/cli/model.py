@@ -57,9 +57,9 @@ def add_parser(sub) -> None:
                    "rescale to 2 pi, none")
     p.add_argument("--construction", choices=CONSTRUCTIONS, default="half",
                    help="cell boundary at the half gap (default) or the radical (Voronoi-like) distance")
-    p.add_argument("--negative-gaps", choices=("error", "clip", "drop"), default="error",
-                   help="negative measured gaps (overlaps) in empirical:FILE: refuse (default), "
-                   "clip to 0 or drop")
+    p.add_argument("--negative-gaps", choices=("error", "clip", "drop"), default="clip",
+                   help="negative measured gaps (overlaps) in empirical:FILE: clip to 0, i.e. count them "
+                   "as contacts (default, as campaigns do), drop them, or refuse the file (error)")
     p.add_argument("--jobs", type=number(int, 1, 256), default=1, help="worker processes (default 1)")
     p.add_argument("--plot", metavar="DIR", help="write PNGs: P(phi) for --gaps; sigma^2(phi) and n(phi) for --sweep")
     add_json_flag(p)
@@ -184,8 +184,9 @@ def _add_compare(sub) -> None:
     p.add_argument("--seed", type=number(int, 0), default=0, help="random seed (default 0)")
     p.add_argument("--redistribute", choices=REDISTRIBUTIONS, default="paper", help="as for granopack model")
     p.add_argument("--construction", choices=CONSTRUCTIONS, default="half", help="as for granopack model")
-    p.add_argument("--negative-gaps", choices=("error", "clip", "drop"), default="error",
-                   help="negative measured gaps (overlaps): refuse (default), clip to 0 or drop")
+    p.add_argument("--negative-gaps", choices=("error", "clip", "drop"), default="clip",
+                   help="negative measured gaps (overlaps): clip to 0 (default, as campaigns do), drop, "
+                   "or refuse the file (error)")
     p.add_argument("--jobs", type=number(int, 1, 256), default=1, help="worker processes (default 1)")
     p.add_argument("--plot", metavar="DIR", help="write PNGs: P(phi) overlay per run, sigma^2(phi) and n(phi) planes")
     add_json_flag(p)

@@ -34,5 +34,8 @@ def run(args: argparse.Namespace) -> int:
     else:
         print(f"sigma^2 = {summary['slope']:.4g} phi_mean + c;  phi(sigma^2 = 0) = "
               f"{summary['intercept']:.4f} +- {summary['intercept_err']:.4f}   (paper: 0.842 +- 0.002)")
+        for mu, fit in summary["by_mu"].items():
+            print(f"  mu = {mu} alone ({fit['points']} points): phi(sigma^2 = 0) = "
+                  f"{fit['intercept']:.4f} +- {fit['intercept_err']:.4f}")
     print(f"report: {summary['report']}")
     return 0
