@@ -36,6 +36,7 @@ import math
 import os
 import re
 import warnings
+import zlib
 from dataclasses import dataclass, field
 from typing import Iterator, Mapping
 
@@ -69,6 +70,12 @@ LAMMPS_LENGTH_UNITS = {
     "micro": "um",
     "nano": "nm",
 }
+
+#: What reading a damaged file can raise (a corrupt gzip stream raises zlib.error).
+_READ_ERRORS = (OSError, EOFError, zlib.error)
+
+#: Atom lines read at a time: a header claiming 10^11 atoms must not allocate 10^11 slots.
+_LINES_AT_A_TIME = 1 << 16
 
 _COORDINATES = (("x", "y", "z"), ("xs", "ys", "zs"), ("xu", "yu", "zu"), ("xsu", "ysu", "zsu"))
 
@@ -231,7 +238,7 @@ class _Lines:
         self.line = 0  # number of the last line read (1-based)
         try:
             start = self._fh.peek(8192)[:8192]
-        except (OSError, EOFError, gzip.BadGzipFile) as exc:
+        except _READ_ERRORS as exc:
             self.close()
             raise InputError(f"cannot read {self.name}: {exc}; expected a text or gzip-compressed text file") from None
         if b"\x00" in start:
@@ -242,7 +249,7 @@ class _Lines:
     def readline(self) -> bytes:
         try:
             text = self._fh.readline()
-        except (OSError, EOFError, gzip.BadGzipFile) as exc:
+        except _READ_ERRORS as exc:
             raise InputError(f"{self.name}, line {self.line + 1}: cannot read on: {exc}") from None
         if text:
             self.line += 1
@@ -251,12 +258,16 @@ class _Lines:
     def readlines(self, n: int) -> list[bytes]:
         """The next `n` lines (fewer at the end of the file)."""
         readline = self._fh.readline
+        out: list[bytes] = []
         try:
-            out = [readline() for _ in range(n)]
-        except (OSError, EOFError, gzip.BadGzipFile) as exc:
+            while len(out) < n:  # in chunks, stopping at the end of the file
+                chunk = [readline() for _ in range(min(n - len(out), _LINES_AT_A_TIME))]
+                if not chunk[-1]:
+                    out.extend(b for b in chunk if b)
+                    break
+                out.extend(chunk)
+        except _READ_ERRORS as exc:
             raise InputError(f"{self.name}, line {self.line + 1}: cannot read on: {exc}") from None
-        if out and not out[-1]:
-            out = [b for b in out if b]
         self.line += len(out)
         return out
 
@@ -786,11 +797,22 @@ _ROW = re.compile(r"row (\d+)")
 
 
 def _parse_columns(body, usecols, names, n_cols, frame: _Frame, src) -> dict[str, np.ndarray]:
-    """Parse the needed columns of the atom lines as float64 (line-exact messages)."""
+    """Parse the needed columns of the atom lines as float64 (line-exact messages).
+
+    Every atom line must have as many fields as 'ITEM: ATOMS' names columns: when every column
+    is needed, loadtxt checks it itself (and is faster without `usecols`); otherwise the fields
+    are counted.
+    """
+    every = sorted(usecols) == list(range(n_cols))
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            arr = np.loadtxt(body, usecols=usecols, dtype=np.float64, comments=None, ndmin=2)
+            if every:
+                arr = np.loadtxt(body, dtype=np.float64, comments=None, ndmin=2)[:, usecols]
+            else:
+                arr = np.loadtxt(body, usecols=usecols, dtype=np.float64, comments=None, ndmin=2)
+                if sum(map(len, map(bytes.split, body))) != len(body) * n_cols:
+                    raise ValueError("a row has the wrong number of fields")
     except ValueError as exc:
         item = next((k for k, b in enumerate(body) if b.startswith(b"ITEM:")), None)
         if item is not None:
@@ -798,10 +820,10 @@ def _parse_columns(body, usecols, names, n_cols, frame: _Frame, src) -> dict[str
                 f"{_where(src, frame.atoms_line + item)}the frame has {item} atom lines but "
                 f"'ITEM: NUMBER OF ATOMS' says {len(body)}"
             ) from None
-        m = _ROW.search(str(exc))
-        row = int(m.group(1)) if m else None
-        if row is None or not 0 <= row < len(body):
-            row = _first_bad_row(body, usecols, n_cols)
+        row = _first_bad_row(body, usecols, n_cols)  # exact; loadtxt's row may be a later one
+        if row is None:
+            m = _ROW.search(str(exc))
+            row = int(m.group(1)) if m and 0 <= int(m.group(1)) < len(body) else None
         text = body[row].decode("ascii", "replace").strip() if row is not None else ""
         line = frame.atoms_line + row if row is not None else None
         raise InputError(

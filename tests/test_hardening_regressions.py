@@ -1,0 +1,68 @@
+"""Product bugs the hardening work found, one test each, in-process (the corpus tests run the same
+inputs through the console script). Each test failed before its fix."""
+import gzip
+import time
+import warnings
+
+import pytest
+
+from granopack import InputError
+from granopack.io import TruncatedFrameWarning, read_lammps_dump
+
+FRAME = """ITEM: TIMESTEP
+100
+ITEM: NUMBER OF ATOMS
+{n}
+ITEM: BOX BOUNDS pp pp pp
+0.0 4.0
+0.0 4.0
+-0.5 0.5
+ITEM: ATOMS id type x y z radius
+3 1 1.0 3.0 0.0 1.0
+1 1 1.0 1.0 0.0 1.0
+4 2 3.0 3.0 0.0 1.0
+2 2 3.0 1.0 0.0 1.0
+"""
+
+
+def test_a_header_claiming_1e11_atoms_is_a_truncated_frame_not_a_hang(tmp_path):
+    # was: readlines(n) built a list of n entries before looking at the end of the file
+    path = tmp_path / "huge.dump"
+    path.write_text(FRAME.format(n=10**11))
+    start = time.perf_counter()
+    with pytest.warns(TruncatedFrameWarning, match="the file ends after 4 of 100000000000 atom lines"):
+        assert list(read_lammps_dump(path)) == []
+    with pytest.raises(InputError, match="truncated"):
+        list(read_lammps_dump(path, truncated="error"))
+    assert time.perf_counter() - start < 5
+
+
+def test_a_corrupt_gzip_stream_is_an_input_error(tmp_path):
+    # was: zlib.error escaped as a traceback
+    path = tmp_path / "bad.dump.gz"
+    path.write_bytes(b"\x1f\x8b\x08\x00" + b"garbage that is not deflate" * 3)
+    with pytest.raises(InputError, match="cannot read .*bad.dump.gz"):
+        list(read_lammps_dump(path))
+    frames = "".join(FRAME.format(n=4).replace("100", str(17 * k)).replace("1.0 0.0 1.0", f"1.{k:04d} 0.0 1.0")
+                     for k in range(2000))
+    good = gzip.compress(frames.encode())
+    half = len(good) // 2
+    path.write_bytes(good[:half] + bytes(64) + good[half + 64:])  # damaged in the middle
+    with pytest.raises(InputError, match="bad.dump.gz"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", TruncatedFrameWarning)
+        list(read_lammps_dump(path))
+
+
+@pytest.mark.parametrize("columns", ["id type x y z radius", "id type x y z radius vx"])
+def test_an_atom_line_with_an_extra_field_is_refused(tmp_path, columns):
+    # was: loadtxt(usecols=...) ignored fields past the used ones, so the line was accepted
+    extra = " 0.0" if columns.endswith("vx") else ""
+    text = FRAME.format(n=4).replace("ATOMS id type x y z radius", "ATOMS " + columns)
+    lines = text.splitlines()
+    lines[9:13] = [line + extra for line in lines[9:13]]
+    lines[12] += " 7.0"
+    path = tmp_path / "long.dump"
+    path.write_text("\n".join(lines) + "\n")
+    n_fields = len(columns.split())
+    with pytest.raises(InputError, match=f"line 13: atom line .*has {n_fields + 1} fields; 'ITEM: ATOMS' names {n_fields}"):
+        list(read_lammps_dump(path))
