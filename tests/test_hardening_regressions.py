@@ -66,3 +66,29 @@ def test_an_atom_line_with_an_extra_field_is_refused(tmp_path, columns):
     n_fields = len(columns.split())
     with pytest.raises(InputError, match=f"line 13: atom line .*has {n_fields + 1} fields; 'ITEM: ATOMS' names {n_fields}"):
         list(read_lammps_dump(path))
+
+
+def test_a_dump_whose_only_frame_is_truncated_gives_one_line_naming_the_truncation(tmp_path, capsys):
+    # was: a warning line, then "no complete frames selected (--frames ::)" on a second line
+    from granopack.cli import main
+
+    path = tmp_path / "cut.dump"
+    path.write_text(FRAME.format(n=4)[:-40])
+    assert main(["analyze", str(path), "-o", str(tmp_path / "out.h5")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "warning" not in err
+    assert "no complete frames selected in" in err and "the last frame is truncated (the file ends after 2 of 4" in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["cut.dump"]
+
+
+def test_an_uncreatable_plot_folder_is_refused_before_anything_is_written(tmp_path, capsys):
+    # was: out.h5 written, then exit 2 when the PNG folder could not be made
+    from granopack.cli import main
+    from datafiles import SQUARE4
+
+    (tmp_path / "afile").write_text("")
+    argv = ["analyze", str(SQUARE4), "-o", str(tmp_path / "out.h5"), "--plot", str(tmp_path / "afile" / "plots")]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "afile is not a folder" in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["afile"]

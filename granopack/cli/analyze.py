@@ -77,21 +77,37 @@ _region = _typed(parse_region)
 
 
 @contextlib.contextmanager
-def _one_line_warnings():
-    """Warnings (a truncated last frame) as one 'granopack analyze: warning: ...' line on stderr."""
+def _caught_warnings():
+    """Collect the warnings (a truncated last frame) as text; the caller prints them as one
+    'granopack analyze: warning: ...' line each once the analysis succeeded (an error is the
+    only line printed)."""
     previous = warnings.showwarning
+    caught: list[str] = []
 
     def show(message, category, filename, lineno, file=None, line=None):
-        print(f"granopack analyze: warning: {message}", file=sys.stderr)
+        caught.append(str(message))
 
     warnings.showwarning = show
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("default")
             warnings.filterwarnings("ignore", module="MDAnalysis")
-            yield
+            yield caught
     finally:
         warnings.showwarning = previous
+
+
+def _check_plot_folder(folder: str) -> None:
+    """--plot DIR must be a folder or creatable as one; checked before any work is done."""
+    if os.path.exists(folder):
+        if not os.path.isdir(folder):
+            raise InputError(f"--plot {folder} is a file; expected a folder for the PNGs")
+        return
+    parent = os.path.dirname(os.path.abspath(folder))
+    while not os.path.exists(parent):
+        parent = os.path.dirname(parent)
+    if not os.path.isdir(parent):
+        raise InputError(f"--plot {folder}: cannot create the folder: {parent} is not a folder")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -106,8 +122,8 @@ def run(args: argparse.Namespace) -> int:
             raise InputError(f"-o {args.output} is a directory; expected an output file name like out.h5")
         if not os.path.isdir(folder):
             raise InputError(f"-o {args.output}: folder {folder} does not exist")
-    if args.plot is not None and os.path.exists(args.plot) and not os.path.isdir(args.plot):
-        raise InputError(f"--plot {args.plot} is a file; expected a folder for the PNGs")
+    if args.plot is not None:
+        _check_plot_folder(args.plot)
     hashes = {}
     if args.output is not None:
         from ..store import sha256_file
@@ -120,15 +136,17 @@ def run(args: argparse.Namespace) -> int:
                                      radius_map=args.radius_map, frames=args.frames, length_unit=args.length_unit,
                                      backend=args.backend)
 
-    with _one_line_warnings():
+    with _caught_warnings() as caught:
         try:
             pooled = analyze(packings(), region=args.region, jobs=args.jobs, progress=sys.stderr.isatty())
         except InputError as exc:
             if "no frames to pool" in str(exc):
-                raise InputError(
-                    f"no complete frames selected (--frames {_slice_text(args.frames)}) in {', '.join(args.inputs)}"
-                ) from None
+                selected = "" if args.frames == slice(None) else f" (--frames {_slice_text(args.frames)})"
+                why = f": {'; '.join(caught)}" if caught else ""  # a truncated only frame: say so, on the one line
+                raise InputError(f"no complete frames selected{selected} in {', '.join(args.inputs)}{why}") from None
             raise
+    for message in caught:
+        print(f"granopack analyze: warning: {message}", file=sys.stderr)
     if pooled.n_particles == 0:
         raise InputError("no particle was counted: every cell lies outside the --region (or is empty)")
     summary = pooled.summary()
@@ -159,12 +177,18 @@ def write_plots(pooled, folder: str, *, bins: int = 50) -> list[str]:
     """Write ``p_phi.png`` (P(φ), P_L, P_S) and ``p_s.png`` (P(s/r_S), all and per species pair)."""
     from ..report import plot_p_phi, plot_p_s
 
+    created = not os.path.isdir(folder)
     try:
         os.makedirs(folder, exist_ok=True)
     except OSError as exc:
         raise InputError(f"--plot {folder}: cannot create the folder: {exc.strerror or exc}") from None
-    paths = [plot_p_phi(pooled, os.path.join(folder, "p_phi.png"), bins=bins)]
-    if pooled.n_pairs:
-        label = f"s̄ = {pooled.s_mean_rs:.3g} r_S, std = {pooled.s_std_rs:.3g} r_S"
-        paths.append(plot_p_s({label: pooled}, os.path.join(folder, "p_s.png"), bins=bins, by_species=True))
+    try:
+        paths = [plot_p_phi(pooled, os.path.join(folder, "p_phi.png"), bins=bins)]
+        if pooled.n_pairs:
+            label = f"s̄ = {pooled.s_mean_rs:.3g} r_S, std = {pooled.s_std_rs:.3g} r_S"
+            paths.append(plot_p_s({label: pooled}, os.path.join(folder, "p_s.png"), bins=bins, by_species=True))
+    except BaseException:
+        if created and not os.listdir(folder):  # a full disk: leave no empty folder of ours behind
+            os.rmdir(folder)
+        raise
     return paths
