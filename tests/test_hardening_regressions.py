@@ -92,3 +92,20 @@ def test_an_uncreatable_plot_folder_is_refused_before_anything_is_written(tmp_pa
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "afile is not a folder" in err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["afile"]
+
+
+def test_any_os_error_is_one_line_and_exit_2(tmp_path, capsys, monkeypatch):
+    # was: only FileNotFoundError & co. were caught; ENOSPC from a writer was a traceback
+    import errno
+
+    import granopack.cli.analyze as analyze
+    from granopack.cli import main
+    from datafiles import SQUARE4
+
+    def full(*args, **kwargs):
+        raise OSError(errno.ENOSPC, "No space left on device", str(tmp_path / "plots" / "p_phi.png"))
+
+    monkeypatch.setattr(analyze, "write_plots", full)
+    assert main(["analyze", str(SQUARE4), "--plot", str(tmp_path / "plots")]) == 2
+    err = capsys.readouterr().err
+    assert err == f"granopack analyze: error: No space left on device: {tmp_path / 'plots' / 'p_phi.png'}\n"

@@ -45,13 +45,13 @@ def main(argv: list[str] | None = None) -> int:
     except InputError as exc:
         print(f"granopack {args.command}: error: {exc}", file=sys.stderr)
         return 2
-    except (FileNotFoundError, IsADirectoryError, NotADirectoryError, PermissionError) as exc:
-        where = f": {exc.filename}" if exc.filename else ""
-        print(f"granopack {args.command}: error: {exc.strerror or exc}{where}", file=sys.stderr)
-        return 2
     except KeyboardInterrupt:
         print(f"granopack {args.command}: interrupted", file=sys.stderr)
         return 130
     except BrokenPipeError:  # `granopack ... | head`: the reader left; say nothing more
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 141
+    except OSError as exc:  # a missing or unwritable path, a full disk: one line too
+        where = f": {exc.filename}" if exc.filename else ""
+        print(f"granopack {args.command}: error: {exc.strerror or exc}{where}", file=sys.stderr)
+        return 2
