@@ -10,6 +10,7 @@ from __future__ import annotations
 import contextlib
 import datetime as _dt
 import hashlib
+import io
 import json
 import math
 import os
@@ -192,10 +193,15 @@ def atomic_h5(path):
     import h5py
 
     with _atomic_file(path) as tmp:
-        with h5py.File(tmp, "w") as h5:
+        # Built in memory, then written with plain file I/O: HDF5 meeting a full disk on its own
+        # writes raises RuntimeError, prints tracebacks from its destructors and can segfault.
+        image = io.BytesIO()
+        with h5py.File(image, "w") as h5:
             yield h5
             h5.flush()
             h5.attrs["complete"] = True  # last: a reader accepts nothing without it
+        with open(tmp, "wb") as fh:
+            fh.write(image.getbuffer())
 
 
 def atomic_text(path, text: str) -> None:

@@ -160,7 +160,7 @@ def test_a_killed_writer_never_leaves_an_accepted_file(tmp_path):
     assert not out.exists()
     leftovers = [p for p in tmp_path.iterdir()]
     assert len(leftovers) == 1 and leftovers[0].name.startswith(".k.h5.") and leftovers[0].suffix == ".tmp"
-    with pytest.raises(InputError, match="incomplete"):
+    with pytest.raises(InputError, match="incomplete|not a readable HDF5 file"):  # the file is built in memory
         read_gaps(leftovers[0])
 
 
