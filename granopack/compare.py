@@ -160,12 +160,15 @@ def _tex(label: str) -> str:
 
 
 def _save(fig, path) -> str:
+    from .store import _atomic_file
+
     path = os.fspath(path)
     folder = os.path.dirname(path)
     if folder:
         os.makedirs(folder, exist_ok=True)
     fig.tight_layout()
-    fig.savefig(path)
+    with _atomic_file(path) as tmp:  # never a half-written PNG (a full disk), never through a link
+        fig.savefig(tmp, format=os.path.splitext(path)[1][1:] or "png")
     return path
 
 

@@ -79,9 +79,13 @@ def _figure(width=5.0, height=3.8):
 
 
 def _save(fig, path) -> str:
+    from .store import _atomic_file
+
+    path = os.fspath(path)
     fig.tight_layout()
-    fig.savefig(os.fspath(path))
-    return os.fspath(path)
+    with _atomic_file(path) as tmp:  # never a half-written PNG (a full disk), never through a link
+        fig.savefig(tmp, format=os.path.splitext(path)[1][1:] or "png")
+    return path
 
 
 def plot_p_phi(pooled, path, *, bins: int = 50, title: str | None = None) -> str:
@@ -254,4 +258,6 @@ def _write_markdown(path: Path, summary: dict, fit: LineFit | None, families: li
                  f"{r['phi_var']:.3e}", f"{r['s_mean_rs']:.3f}", f"{r['s_std_rs']:.3f}"]
         cells += [f"{r['model'][f]['phi_var']:.3e}" if f in r["model"] else "–" for f in families]
         lines.append("| " + " | ".join(cells) + " |")
-    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    from .store import atomic_text
+
+    atomic_text(path, "\n".join(lines) + "\n")  # never half-written, never through a link
