@@ -501,6 +501,10 @@ def _histogram(values, bins, range, masks) -> Histogram:
         raise InputError("no samples to histogram")
     if isinstance(bins, (int, np.integer)) and bins < 1:
         raise InputError(f"bins must be >= 1, got {bins}")
+    if range is None:
+        lo, hi = float(values.min()), float(values.max())
+        if hi - lo <= 1e-9 * max(1.0, abs(lo), abs(hi)):  # all equal to rounding (a lattice):
+            range = (lo - 0.5, hi + 0.5)  # numpy's own choice for equal values; it refuses near-equal ones
     counts, edges = np.histogram(values, bins=bins, range=range)
     width = np.diff(edges)
     norm = values.size * width
