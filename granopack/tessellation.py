@@ -241,7 +241,7 @@ def _validated(positions, radii, box: Box) -> tuple[np.ndarray, np.ndarray]:
         if same.size:
             i, j = sorted((int(ranked[same[0]]), int(ranked[same[0] + 1])))
             raise InputError(
-                f"particles {i} and {j} are the same disk (centre {tuple(pos[i])}, radius {rad[i]}); "
+                f"particles {i} and {j} are the same disk (centre {tuple(pos[i].tolist())}, radius {float(rad[i])!r}); "
                 "expected distinct disks"
             )
     return pos, rad
