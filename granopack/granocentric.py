@@ -76,6 +76,10 @@ PAPER_WEIGHTS = (1.0, 2.0)
 REDISTRIBUTIONS = ("paper", "exact", "none")
 CONSTRUCTIONS = ("half", "radical")
 
+#: Most neighbours a cell may be expected to need (gaps ~300 times the radii): beyond, a cell
+#: takes unbounded time and memory to fill its 2π (the model is meant for gaps ~ the radii).
+MAX_EXPECTED_NEIGHBOURS = 1000
+
 #: Samples per independent random stream (fewer for cells with very many neighbours); the
 #: output for a seed does not depend on `jobs`.
 _CHUNK = 16384
@@ -799,6 +803,12 @@ def simulate(
     construction = _choice("construction", construction, CONSTRUCTIONS)
     jobs = _count("jobs", jobs, 1)
     expected = _expected_neighbours(r, w, gaps)
+    if not expected <= MAX_EXPECTED_NEIGHBOURS:
+        mean = getattr(gaps, "mean", None)
+        raise InputError(
+            f"the gaps are too large for the radii: a cell would need about {expected:.3g} neighbours (at most "
+            f"{MAX_EXPECTED_NEIGHBOURS}); mean gap {mean if mean is None else format(float(mean), 'g')}, radii "
+            f"{', '.join(format(float(x), 'g') for x in r)}")
     block = _block_size(expected) if block is None else _count("block", block, 1)
     rows = _chunk_rows(expected)
     cdf = np.cumsum(w)[:-1]
