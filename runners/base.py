@@ -21,6 +21,7 @@ from pathlib import Path
 from granopack._process import die_with_parent
 from granopack.engines import GrowthParameters, input_name, render
 from granopack.errors import InputError
+from granopack.store import atomic_text
 
 __all__ = [
     "DUMP_NAME",
@@ -138,7 +139,12 @@ class RunResult:
         """The final configuration read back from ``final.dump`` (a granopack.io.Packing)."""
         from granopack.io import read_lammps_dump
 
-        return next(read_lammps_dump(self.dump_path, radius_column="radius"))
+        # a final.dump cut short (a full disk) is an error here, never an empty result
+        packing = next(read_lammps_dump(self.dump_path, radius_column="radius", truncated="error"), None)
+        if packing is None:
+            raise EngineFailedError(f"{DUMP_NAME} holds no frame", engine=self.engine, run_dir=self.run_dir,
+                                    log_path=self.log_path, returncode=self.returncode)
+        return packing
 
 
 _PACKAGES = {"lmp": "lammps", "yade": "yade", "mpirun": "openmpi-bin"}
@@ -196,12 +202,10 @@ def prepare_run_dir(run_dir, engine: str, params: GrowthParameters, *, template_
         if stale.is_symlink() or stale.is_file():
             stale.unlink()
     input_path = folder / input_name(engine)
-    if input_path.is_symlink():
-        input_path.unlink()  # never write through a link to somewhere else
-    input_path.write_text(text, encoding="utf-8")
-    (folder / PARAMETERS_NAME).write_text(
-        json.dumps({"engine": engine, **params.to_dict()}, indent=1, sort_keys=True) + "\n", encoding="utf-8"
-    )
+    # atomic (a full disk leaves no half-written input) and never through a link to elsewhere
+    atomic_text(input_path, text)
+    parameters = json.dumps({"engine": engine, **params.to_dict()}, indent=1, sort_keys=True) + "\n"
+    atomic_text(folder / PARAMETERS_NAME, parameters)
     return folder, input_path
 
 
