@@ -130,6 +130,7 @@ def _cell(value) -> str:
 def _write_script(campaign, points, backend: str) -> Path:
     from ..execute import prepare
     from ..scheduler import BatchSettings, render_batch_script
+    from ..store import atomic_text
 
     settings = campaign.executor.get("batch")
     if settings is None or settings.kind != backend:
@@ -140,13 +141,14 @@ def _write_script(campaign, points, backend: str) -> Path:
     text = render_batch_script(settings, job_name=campaign.name, campaign_dir=campaign.output.resolve(),
                                n_points=len(points), python=sys.executable, log_dir=logs.resolve())
     script = campaign.output / f"{campaign.name}.{backend}.sh"
-    script.write_text(text, encoding="utf-8")
+    atomic_text(script, text)
     return script
 
 
 def _submit(campaign, points, backend: str, as_json: bool) -> int:
     from ..execute import is_done
     from ..scheduler import submit
+    from ..store import atomic_text
 
     script = _write_script(campaign, points, backend)
     per_task = campaign.executor["batch"].points_per_task if campaign.executor.get("batch") else 1
@@ -161,7 +163,7 @@ def _submit(campaign, points, backend: str, as_json: bool) -> int:
                   "submitted": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
         jobs_file = campaign.output / JOBS_FILE
         history = json.loads(jobs_file.read_text()) if jobs_file.is_file() else []
-        jobs_file.write_text(json.dumps(history + [record], indent=1) + "\n")
+        atomic_text(jobs_file, json.dumps(history + [record], indent=1) + "\n")
     out = {"campaign": campaign.name, "output": str(campaign.output), "backend": backend, "job_id": job,
            "tasks": len(tasks), "script": str(script)}
     if as_json:
