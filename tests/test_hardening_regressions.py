@@ -109,3 +109,69 @@ def test_any_os_error_is_one_line_and_exit_2(tmp_path, capsys, monkeypatch):
     assert main(["analyze", str(SQUARE4), "--plot", str(tmp_path / "plots")]) == 2
     err = capsys.readouterr().err
     assert err == f"granopack analyze: error: No space left on device: {tmp_path / 'plots' / 'p_phi.png'}\n"
+
+
+def test_histograms_of_a_perfect_lattice(capsys):
+    # was: numpy refused 50 bins over a spread of 1e-16 ("Too many bins for data range"), so
+    # `granopack analyze --plot` of a lattice was a traceback
+    from factories import hexagonal_lattice
+    from granopack.io import Packing
+    from granopack.stats import measure, pool
+
+    pos, rad, box = hexagonal_lattice(10, 10)
+    pooled = pool([measure(Packing(pos, rad, [1] * len(rad), range(len(rad)), box))])
+    h = pooled.p_phi(bins=50)
+    assert h.density.sum() * (h.edges[1] - h.edges[0]) == pytest.approx(1.0)
+    assert pooled.p_s(bins=50).edges.size == 51
+
+
+def test_identical_disks_message_has_plain_numbers(tmp_path):
+    # was: "centre (np.float64(10.0), np.float64(10.0))" under NumPy 2
+    from granopack.io import read_plain
+    from granopack.stats import measure
+
+    path = tmp_path / "same.txt"
+    path.write_text("7 10.0 10.0 2.9\n7 10.0 10.0 2.9\n7 20.0 10.0 2.9\n")
+    with pytest.raises(InputError, match=r"same disk \(centre \(10\.0, 10\.0\), radius 2\.9\)"):
+        measure(next(read_plain(path)))
+
+
+@pytest.mark.parametrize("spec", ["delta:1e308", "exponential:1e300", "delta:1e6"])
+def test_gaps_far_larger_than_the_radii_are_refused_not_an_endless_cell(spec):
+    # was: each cell drew neighbours until its 2π filled: ~1e300 of them, until the OOM killer
+    from granopack.cli.model import parse_gaps
+    from granopack.granocentric import simulate
+
+    start = time.perf_counter()
+    with pytest.raises(InputError, match="the gaps are too large for the radii: a cell would need about"):
+        simulate(parse_gaps(spec), samples=1000, seed=0)
+    assert time.perf_counter() - start < 5
+    simulate(parse_gaps("delta:1000"), samples=200, seed=0)  # 23 radii apart: still a cell
+
+
+def test_a_campaign_file_nested_too_deeply_is_an_input_error(tmp_path):
+    # was: tomllib's RecursionError escaped as a traceback
+    from granopack.campaign import load
+
+    path = tmp_path / "deep.toml"
+    path.write_text("x = " + "[" * 100_000 + "]" * 100_000 + "\n")
+    with pytest.raises(InputError, match="not valid TOML: values nested too deeply"):
+        load(path)
+
+
+def test_a_cut_final_dump_is_an_engine_failure_not_stop_iteration(tmp_path):
+    # was: RunResult.packing() did next() on a reader that skipped the truncated frame, so a
+    # full disk during an engine's last write came out as a bare StopIteration
+    from granopack.engines import GrowthParameters
+    from granopack.runners import RunResult
+    from granopack.runners.base import EngineFailedError, verify_packing
+
+    dump = tmp_path / "final.dump"
+    dump.write_text(FRAME.format(n=4)[:-40])
+    result = RunResult("lammps", GrowthParameters(n=300, phi=0.5), tmp_path, tmp_path / "in.ls", tmp_path / "log.lammps",
+                       dump, ("lmp",), 0, 1.0)
+    with pytest.raises(InputError, match="the last frame is truncated"):
+        verify_packing(result)
+    dump.write_text("")
+    with pytest.raises((InputError, EngineFailedError), match="final.dump"):
+        verify_packing(result)

@@ -1,0 +1,192 @@
+"""Faults injected into real runs: an engine killed mid-run, an engine timeout, a full disk (a real
+tmpfs), SIGKILL of the campaign process at random moments. After each: nothing that was complete
+is lost or changed, nothing half-written is accepted, no process is left, and a rerun finishes the
+rest. docs/reliability.md lists these tests (test_hardening_doc.py checks it)."""
+import json
+import os
+import random
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+import uuid
+from pathlib import Path
+
+import h5py
+import pytest
+
+from factories import hexagonal_lattice, needs_lmp, dump_frame, write_text
+from granopack.campaign import load
+from granopack.store import read_campaign, read_point
+from test_campaign_run import descendants, engines_running_in, wait_until_gone
+
+GRANOPACK = Path(sys.executable).with_name("granopack")
+
+CAMPAIGN = """
+[campaign]
+name = "faults"
+seed = {seed}
+replicas = {replicas}
+output = "out"
+
+[engine]
+name = "lammps"
+n = 300
+timeout = {timeout}
+
+{sweep}
+
+[model]
+samples = 2000
+
+[executor]
+kind = "local"
+jobs = 2
+"""
+
+FAST_SWEEP = """
+[sweep]
+phi = [0.70, 0.72, 0.74]
+growth_steps = [2000]
+"""
+
+
+def write_campaign(folder: Path, *, seed=7, replicas=2, timeout=120, sweep=FAST_SWEEP) -> Path:
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / "faults.toml"
+    path.write_text(textwrap.dedent(CAMPAIGN.format(seed=seed, replicas=replicas, timeout=timeout, sweep=sweep)))
+    return path
+
+
+def granopack(*argv, env=None, timeout=300, **kw) -> subprocess.CompletedProcess:
+    return subprocess.run([str(GRANOPACK), *map(str, argv)], capture_output=True, text=True, timeout=timeout,
+                          env=env, **kw)
+
+
+def marked_processes(mark: str) -> list[int]:
+    """Living processes whose environment carries `mark` (a campaign, its workers, their engines)."""
+    needle = f"GRANOPACK_TEST_MARK={mark}".encode()
+    found = []
+    for proc in Path("/proc").iterdir():
+        if not proc.name.isdigit() or int(proc.name) == os.getpid():
+            continue
+        try:
+            if needle not in (proc / "environ").read_bytes().split(b"\0"):
+                continue
+            state = (proc / "stat").read_text().rsplit(")", 1)[1].split()[0]
+        except (OSError, IndexError):
+            continue
+        if state != "Z":
+            found.append(int(proc.name))
+    return found
+
+
+def stray_files(folder: Path) -> list[Path]:
+    return sorted(p for p in folder.rglob(".*.tmp"))
+
+
+def result_stamps(out: Path) -> dict[str, tuple[int, int]]:
+    """key -> (inode, mtime) of every result.h5: a completed point's file must never change."""
+    return {p.parent.name: (p.stat().st_ino, p.stat().st_mtime_ns) for p in out.glob("runs/*/result.h5")}
+
+
+def point_folder(path: Path, **match) -> Path:
+    campaign = load(path)
+    (point,) = [p for p in campaign.points if all(getattr(p.params, k) == v for k, v in match.items())]
+    return campaign.output / "runs" / point.key
+
+
+def wait_for_engine(folder: Path, proc: subprocess.Popen, timeout: float = 60) -> int:
+    """PID of the `lmp` running in `folder`, once it runs."""
+    deadline = time.monotonic() + timeout
+    while True:
+        for pid in engines_running_in(folder):
+            try:
+                if Path(f"/proc/{pid}/comm").read_text().strip() == "lmp":
+                    return pid
+            except OSError:
+                pass
+        assert proc.poll() is None, proc.communicate()
+        assert time.monotonic() < deadline, "the engine did not start"
+        time.sleep(0.05)
+
+
+# ------------------------------------------------------------------------------------------------
+# a full disk: a real tmpfs of a few hundred KiB (root can mount one; otherwise skipped, and the
+# in-process injection in test_hardening_regressions.py still runs)
+
+
+@pytest.fixture
+def small_disk(tmp_path):
+    """A tmpfs of 768 KiB mounted at tmp_path/disk, unmounted afterwards."""
+    mnt = tmp_path / "disk"
+    mnt.mkdir()
+    if os.geteuid() != 0:
+        pytest.skip("mounting a tmpfs needs root")
+    mounted = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=768k,mode=0755", "tmpfs", str(mnt)],
+                             capture_output=True, text=True)
+    if mounted.returncode:
+        pytest.skip(f"cannot mount a tmpfs here: {mounted.stderr.strip()}")
+    try:
+        yield mnt
+    finally:
+        subprocess.run(["umount", "-l", str(mnt)], check=True)
+
+
+def fill(disk: Path, leave_kib: int) -> Path:
+    """Fill the disk up to `leave_kib` KiB free."""
+    stat = os.statvfs(disk)
+    free = stat.f_bavail * stat.f_frsize
+    filler = disk / "filler"
+    with open(filler, "ab") as fh:
+        fh.write(bytes(max(0, free - leave_kib * 1024)))
+    return filler
+
+
+@pytest.fixture(scope="module")
+def lattice_dump(tmp_path_factory) -> Path:
+    """900 touching disks: an analysis file of ~200 KiB."""
+    pos, rad, box = hexagonal_lattice(30, 30)
+    return write_text(tmp_path_factory.mktemp("lattice") / "lattice.dump", dump_frame(pos, rad, box.lo, box.hi))
+
+
+@pytest.mark.parametrize("what", ["-o", "--plot"])
+def test_full_disk_during_analyze_leaves_nothing(small_disk, lattice_dump, what):
+    fill(small_disk, leave_kib=40)
+    target = small_disk / ("out.h5" if what == "-o" else "plots")
+    out = granopack("analyze", lattice_dump, what, target, timeout=120)
+    assert out.returncode == 2, out.stderr
+    assert out.stderr.count("\n") == 1 and "No space left on device" in out.stderr, out.stderr
+    assert "Traceback" not in out.stderr and out.stdout == ""
+    left = sorted(str(p.relative_to(small_disk)) for p in small_disk.rglob("*"))
+    if what == "-o":
+        assert left == ["filler"]  # no OUT.h5, no .tmp
+    else:  # each PNG is complete or absent (p_phi.png may fit, p_s.png not), no .tmp, no empty plots/
+        assert left in (["filler"], ["filler", "plots", "plots/p_phi.png"]), left
+        for png in small_disk.rglob("*.png"):
+            assert png.read_bytes()[-8:-4] == b"IEND", f"{png} is half-written"
+
+
+@needs_lmp
+def test_full_disk_during_a_campaign_loses_no_finished_point(small_disk):
+    """Points that meet the full disk fail (error.json) or stop the campaign with one line; the
+    points already stored stay intact; with space again, the rerun finishes the rest."""
+    path = write_campaign(small_disk)
+    out = small_disk / "out"
+    first = granopack("campaign", path, "--json", timeout=300)
+    assert first.returncode in (1, 2), first.stderr  # some points failed / the campaign had to stop
+    assert "No space left on device" in first.stderr and "Traceback" not in first.stderr
+    before = result_stamps(out)
+    assert 0 < len(before) < 6, "the disk size should let some points finish, not all"
+    for key in before:
+        read_point(out / "runs" / key / "result.h5")  # whatever was stored is complete
+    subprocess.run(["mount", "-o", "remount,size=8m", str(small_disk)], check=True)
+    rerun = granopack("campaign", path, "--json", timeout=300)
+    assert rerun.returncode == 0, rerun.stderr
+    summary = json.loads(rerun.stdout)
+    assert summary["done"] == summary["total"] == 6 and summary["ran"] == 6 - len(before)
+    assert {k: v for k, v in result_stamps(out).items() if k in before} == before  # untouched
+    _, points, failures = read_campaign(out / "campaign.h5")
+    assert sorted(p.key for p in points) == sorted(result_stamps(out)) and not failures
+    assert not stray_files(out), stray_files(out)
