@@ -127,14 +127,16 @@ def load(path: str | os.PathLike, *, output: Path | None = None) -> Campaign:
         raise InputError(f"{path}: cannot read the campaign file ({exc})") from None
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"{path}: not valid TOML: {exc}") from None
+    except RecursionError:  # tomllib recurses once per nested array or inline table
+        raise InputError(f"{path}: not valid TOML: values nested too deeply") from None
     try:
-        campaign = _campaign(path, doc)
+        campaign = _campaign(path, doc, check_output=output is None)
     except InputError as exc:
         raise InputError(f"{path}: {exc}") from None
     return campaign if output is None else dataclasses.replace(campaign, output=Path(output))
 
 
-def _campaign(path: Path, doc: dict) -> Campaign:
+def _campaign(path: Path, doc: dict, *, check_output: bool = True) -> Campaign:
     _keys(doc, "", {"campaign", "engine", "sweep", "analysis", "model", "executor"}, required={"campaign", "engine"})
     top = _table(doc, "campaign")
     _keys(top, "campaign", {"name", "seed", "replicas", "output", "description"}, required={"name", "seed"})
@@ -148,6 +150,11 @@ def _campaign(path: Path, doc: dict) -> Campaign:
     output = Path(_string(top, "campaign.output", "output", default=f"results/{name}"))
     if "\x00" in str(output):
         raise InputError("campaign.output must be a path without NUL characters")
+    if check_output and (output.is_absolute() or ".." in output.parts):
+        # a campaign file names a folder next to itself, never a place elsewhere on the machine
+        # (it may come from someone else); put the file where the results should go instead
+        raise InputError(f"campaign.output must be a relative path inside the campaign file's folder "
+                         f"(not absolute, no '..'), got {str(output)!r}")
     output = output if output.is_absolute() else (path.resolve().parent / output)
 
     eng = _table(doc, "engine")

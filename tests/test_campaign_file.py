@@ -57,7 +57,7 @@ def test_seeds_and_keys_are_deterministic_distinct_and_content_addressed(tmp_pat
     # the model settings are part of the key: a changed model reruns, a changed output does not
     model = load(write(tmp_path, BASE + "\n[model]\nsamples = 500\n")).points
     assert not {p.key for p in a} & {p.key for p in model}
-    moved = load(write(tmp_path, BASE.replace('output = "out"', 'output = "/tmp/elsewhere"'))).points
+    moved = load(write(tmp_path, BASE.replace('output = "out"', 'output = "elsewhere/out"'))).points
     assert [p.key for p in moved] == [p.key for p in a]
 
 
