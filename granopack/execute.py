@@ -55,7 +55,23 @@ def run_dir(campaign: Campaign, point: Point) -> Path:
 
 def is_done(campaign: Campaign, point: Point) -> bool:
     """Whether the point's complete result file exists."""
-    return (run_dir(campaign, point) / RESULT_NAME).is_file()
+    return _own_file(run_dir(campaign, point) / RESULT_NAME)
+
+
+def _own_file(path: Path) -> bool:
+    """A regular file granopack wrote: a symlink planted in a run folder is not trusted (a rerun
+    replaces it)."""
+    return path.is_file() and not path.is_symlink()
+
+
+def check_run_folders(campaign: Campaign, points: list[Point]) -> None:
+    """Refuse a run folder ``runs/<key>`` that is a symlink (granopack makes them itself; one
+    planted there would have the engine write, and the log tail be read, elsewhere)."""
+    for p in points:
+        folder = run_dir(campaign, p)
+        if folder.is_symlink():
+            raise InputError(f"run folder {folder} is a symlink (to {os.readlink(folder)}); granopack writes "
+                             "only into run folders it made: remove the link")
 
 
 def prepare(campaign: Campaign) -> list[Point]:
@@ -64,7 +80,12 @@ def prepare(campaign: Campaign) -> list[Point]:
     Cluster tasks, ``status``, ``collect`` and ``report`` read the copy, so the campaign
     folder is self-contained.
     """
+    from .engines import render
+
     points = campaign.points
+    if points:  # a broken template of the user's is an error now, not one failed point after another
+        render(points[0].params, campaign.engine, template_dir=campaign.template_dir)
+    check_run_folders(campaign, points)
     campaign.output.mkdir(parents=True, exist_ok=True)
     (campaign.output / "runs").mkdir(exist_ok=True)
     copy = campaign.output / PLAN_COPY
@@ -94,7 +115,7 @@ def run_point(campaign: Campaign, point: Point, *, ranks: int = 1) -> Outcome:
     from .store import write_point
 
     folder = run_dir(campaign, point)
-    if (folder / RESULT_NAME).is_file():
+    if _own_file(folder / RESULT_NAME):
         return Outcome(point.index, point.key, "skipped")
     start = time.perf_counter()
     folder.mkdir(parents=True, exist_ok=True)
@@ -192,6 +213,7 @@ def run_task(campaign: Campaign, points: list[Point], index: int, points_per_tas
     if not chunk:
         raise InputError(f"task index {index} is past the end of the plan ({len(points)} points, "
                          f"{points_per_task} per task)")
+    check_run_folders(campaign, chunk)
     return [run_point(campaign, p, ranks=ranks) for p in chunk]
 
 
@@ -213,9 +235,9 @@ def status(campaign: Campaign, points: list[Point]) -> Status:
     done, failed, pending = [], [], []
     for p in points:
         folder = run_dir(campaign, p)
-        if (folder / RESULT_NAME).is_file():
+        if _own_file(folder / RESULT_NAME):
             done.append(p)
-        elif (folder / ERROR_NAME).is_file():
+        elif _own_file(folder / ERROR_NAME):
             failed.append((p, _read_error(folder / ERROR_NAME)))
         else:
             pending.append(p)
@@ -245,7 +267,7 @@ def _read_error(path: Path) -> dict:
 
 
 def _tail_of(folder: Path, lines: int = 20) -> str:
-    logs = sorted(folder.glob("*.log")) + sorted(folder.glob("log.*"))
+    logs = [p for p in sorted(folder.glob("*.log")) + sorted(folder.glob("log.*")) if _own_file(p)]  # no link
     if not logs:
         return ""
     text = logs[-1].read_text(encoding="utf-8", errors="replace").splitlines()
