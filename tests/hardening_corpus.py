@@ -1,0 +1,257 @@
+"""The corpus of bad inputs, named in one place (MDAnalysis' datafiles.py style).
+
+Each entry is one `granopack` command line that must fail as a user mistake: exit code 2, one
+line on stderr naming the problem (`expect` is a piece of it), nothing on stdout, no traceback,
+and nothing left behind in the folder it ran in (no output file, no temporary file, no folder).
+`tests/test_hardening_corpus.py` runs every entry through the real console script;
+`docs/reliability.md` holds the table `markdown_table()` makes of it (a test keeps them equal).
+
+In `argv`: ``{f}`` is the entry's first file of `tests/bad_inputs/` (copied into the folder the
+command runs in, with the others of `files`), ``{square4}`` a good dump (`tests/data/square4.dump`).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+BAD_INPUTS = Path(__file__).parent / "bad_inputs"
+GOOD_DUMP = Path(__file__).parent / "data" / "square4.dump"
+
+#: How a dump or table is analysed: every output asked for, so that "nothing left" means something.
+ANALYZE = ("analyze", "{f}", "-o", "out.h5", "--plot", "plots")
+RUN = ("run", "--engine", "lammps", "--n", "300", "--phi", "0.7", "--mu", "0.5", "--seed", "1", "-o", "run")
+
+
+@dataclass(frozen=True)
+class Bad:
+    """One bad input: what is run, what the one line must say, and what it is (for the docs)."""
+
+    name: str
+    kind: str
+    argv: tuple[str, ...]
+    expect: str
+    what: str
+    files: tuple[str, ...] = ()
+    make: tuple[str, ...] = ()  # empty files the command finds in its folder (e.g. a file where a folder goes)
+
+    def command(self, folder: Path) -> list[str]:
+        subst = {"{f}": self.files[0] if self.files else "", "{square4}": str(GOOD_DUMP)}
+        return [subst.get(a, a) for a in self.argv]
+
+
+def _dump(name, expect, what, argv=ANALYZE):
+    return Bad(name.removesuffix(".dump").removesuffix(".gz").removesuffix(".dump"), "LAMMPS dump", argv, expect,
+               what, (name,))
+
+
+def _table(name, expect, what):
+    return Bad(name.rsplit(".", 1)[0], "experimental table" if name.startswith("plain") else "YADE export",
+               ANALYZE, expect, what, (name,))
+
+
+def _campaign(name, expect, what, extra=()):
+    return Bad(name.removesuffix(".toml"), "campaign file", ("campaign", "{f}"), expect, what, (name, *extra))
+
+
+def _cli(name, argv, expect, what, make=()):
+    return Bad(name, "command line", tuple(argv), expect, what, (), tuple(make))
+
+
+CORPUS: list[Bad] = [
+    # ---- LAMMPS dumps: malformed, truncated, binary, empty
+    _dump("dump_empty.dump", "has no data", "an empty file"),
+    _dump("dump_blank.dump", "has no data", "blank lines only"),
+    _dump("dump_binary.dump", "is a binary file", "binary bytes"),
+    _dump("dump_not_gzip.dump.gz", "cannot read", "gzip magic, then no deflate stream"),
+    _dump("dump_gzip_cut.dump.gz", "cannot read", "a gzip stream cut in half"),
+    _dump("dump_header_cut.dump", "the last frame is truncated (the file ends inside 'ITEM: BOX BOUNDS')",
+          "its only frame ends inside the header"),
+    _dump("dump_atoms_cut.dump", "the last frame is truncated (the file ends after 1 of 4 atom lines)",
+          "its only frame ends after 1 of 4 atom lines"),
+    _dump("dump_huge_count.dump", "the file ends after 4 of 100000000000 atom lines",
+          "NUMBER OF ATOMS 10^11, four atom lines"),
+    _dump("dump_unknown_item.dump", "unknown header 'ITEM: BOX SIZE", "an unknown ITEM"),
+    _dump("dump_not_item.dump", "unknown column 'hello'", "a first line that is not ITEM: (read as a table)"),
+    _dump("dump_no_timestep.dump", "no 'ITEM: TIMESTEP'", "no TIMESTEP item"),
+    _dump("dump_bad_timestep.dump", "the timestep is '1e2x'", "a timestep that is not an integer"),
+    _dump("dump_negative_count.dump", "the frame has -4 atoms", "NUMBER OF ATOMS -4"),
+    _dump("dump_zero_atoms.dump", "the frame has 0 atoms", "NUMBER OF ATOMS 0"),
+    _dump("dump_bad_bounds.dump", "box bounds '0.0 abc'", "a box bound that is text"),
+    _dump("dump_inverted_box.dump", "expected lo < hi", "lo > hi"),
+    _dump("dump_nan_bounds.dump", "box bounds '0.0 nan'", "a NaN box bound"),
+    _dump("dump_triclinic.dump", "the box is triclinic", "a tilted box"),
+    _dump("dump_bad_flags.dump", "box boundary flags 'pq pp pp'", "unknown boundary flags"),
+    _dump("dump_half_periodic.dump", "periodic must be 'pp' on both sides", "boundary 'pf'"),
+    # ---- LAMMPS dumps: bad values, ids, columns, atom counts
+    _dump("dump_nan.dump", "line 11: x is nan", "x = NaN"),
+    _dump("dump_inf_radius.dump", "radius is inf", "radius = inf"),
+    _dump("dump_zero_radius.dump", "radius 0.0 of atom id 2", "radius 0"),
+    _dump("dump_negative_radius.dump", "radius -1.0 of atom id 2", "radius < 0"),
+    _dump("dump_duplicate_ids.dump", "particle id 3 appears twice", "two atoms with id 3"),
+    _dump("dump_fractional_id.dump", "id 2.5 is not an integer", "id 2.5"),
+    _dump("dump_text_field.dump", "line 13: atom line '2 2 3.0 abc 0.0 1.0': y is 'abc'", "a text field"),
+    _dump("dump_missing_y.dump", "no coordinate columns", "no y column"),
+    _dump("dump_no_radius.dump", "no 'radius' or 'diameter' column", "no radius column"),
+    _dump("dump_no_columns.dump", "'ITEM: ATOMS' names no columns", "ITEM: ATOMS without columns"),
+    _dump("dump_duplicate_column.dump", "column 'y' appears twice", "a column named twice"),
+    _dump("dump_short_row.dump", "has 5 fields; 'ITEM: ATOMS' names 6", "an atom line one field short"),
+    _dump("dump_long_row.dump", "has 7 fields; 'ITEM: ATOMS' names 6", "an atom line with an extra field"),
+    _dump("dump_extra_column_lines.dump", "more atom lines than 'ITEM: NUMBER OF ATOMS' = 3",
+          "more atom lines than NUMBER OF ATOMS"),
+    _dump("dump_missing_atom_lines.dump", "the frame has 3 atom lines but 'ITEM: NUMBER OF ATOMS' says 4",
+          "fewer atom lines than NUMBER OF ATOMS, then the next frame"),
+    _dump("dump_changing_count.dump", "its reader assumes the same atom count in every frame",
+          "4 atoms, then 3 (with --backend mdanalysis; the native reader accepts it)",
+          argv=ANALYZE + ("--backend", "mdanalysis")),
+    _dump("dump_3d.dump", "z ranges from 0.0 to 0.3", "z not constant (a 3D dump)"),
+    _dump("dump_outside_walls.dump", "particle id 2 at x = 4.5 is on or outside the bounded box",
+          "a centre outside fixed walls"),
+    Bad("good_then_bad", "LAMMPS dump", ("analyze", "{square4}", "{f}", "-o", "out.h5"), "x is nan",
+        "a good dump, then a bad one: no OUT.h5", ("dump_nan.dump",)),
+    # ---- experimental tables (frame x y r) and YADE exports
+    _table("plain_header_only.txt", "no particles", "a header, no rows"),
+    _table("plain_short_row.txt", "row '8 10.0 10.0' has 3 fields; expected 4", "a row one field short"),
+    _table("plain_long_row.txt", "has 5 fields; expected 4", "a row with an extra field"),
+    _table("plain_nan.txt", "x is nan", "x = NaN"),
+    _table("plain_inf_radius.txt", "r is inf", "r = inf"),
+    _table("plain_negative_radius.txt", "radius -4.3; expected > 0", "r < 0"),
+    _table("plain_text_field.txt", "y is 'ten'", "a text field"),
+    _table("plain_interleaved_frames.txt", "frame 7 again", "frame 7, 8, then 7 again"),
+    _table("plain_unknown_column.txt", "unknown column 'colour'", "an unknown column in the header"),
+    _table("plain_duplicate_column.txt", "a column name appears twice", "x twice in the header"),
+    _table("plain_no_radius.txt", "have no r, radius or diameter", "no radius column"),
+    _table("plain_duplicate_ids.txt", "particle id 1 appears twice", "two rows with id 1"),
+    _table("plain_fractional_frame.txt", "frame 7.5 is not an integer", "frame label 7.5"),
+    _table("plain_same_position.csv", "are the same disk (centre (10.0, 10.0), radius 2.9)", "two identical disks"),
+    _table("yade_bad_cell.txt", "cell '-4 4'", "a negative cell length"),
+    _table("yade_bad_format.txt", "format 'id_x_y_colour'", "an unknown column in #format"),
+    # ---- campaign files
+    _campaign("campaign_not_toml.toml", "not valid TOML", "a syntax error"),
+    _campaign("campaign_binary.toml", "cannot read the campaign file", "bytes that are not UTF-8"),
+    _campaign("campaign_empty.toml", "missing key campaign", "an empty file"),
+    _campaign("campaign_nested_deep.toml", "values nested too deeply", "arrays nested 3000 deep"),
+    _campaign("campaign_unknown_top.toml", "unknown key 'engines' in the top level", "an unknown table"),
+    _campaign("campaign_unknown_engine_key.toml", "unknown key 'engine.damping'", "an unknown engine key"),
+    _campaign("campaign_local_unknown_key.toml", "unknown key 'executor.partition'", "a cluster key, local executor"),
+    _campaign("campaign_unknown_engine.toml", "engine.name must be one of lammps, yade", "engine gromacs"),
+    _campaign("campaign_replicas_string.toml", "campaign.replicas must be an integer", "replicas = \"1\""),
+    _campaign("campaign_n_bool.toml", "engine.n: n must be an integer, got True", "n = true"),
+    _campaign("campaign_n_float.toml", "engine.n: n must be an integer, got 300.5", "n = 300.5"),
+    _campaign("campaign_phi_string.toml", "sweep.phi[1]: phi must be a number, got '0.72'", "a phi that is a string"),
+    _campaign("campaign_bins_type.toml", "analysis.phi_bins must be an integer", "phi_bins = \"60\""),
+    _campaign("campaign_phi_range.toml", "sweep.phi[1]: phi must be in (0, 0.9), got 0.95", "phi = 0.95"),
+    _campaign("campaign_phi_nan.toml", "sweep.phi[0]: phi must be finite", "phi = nan"),
+    _campaign("campaign_mu_negative.toml", "sweep.mu[0]: mu must be in [0, 10]", "mu = -0.5"),
+    _campaign("campaign_n_range.toml", "engine.n: n must be in [2, 10000000]", "n = 1"),
+    _campaign("campaign_seed_negative.toml", "campaign.seed must be an integer", "seed = -1"),
+    _campaign("campaign_replicas_zero.toml", "campaign.replicas must be an integer in [1, 1000]", "replicas = 0"),
+    _campaign("campaign_timeout_inf.toml", "engine.timeout must be a number in [1, 604800]", "timeout = inf"),
+    _campaign("campaign_growth_zero.toml", "growth_steps must be in [1, 1000000000]", "growth_steps = 0"),
+    _campaign("campaign_samples_range.toml", "model.samples must be an integer in [100", "samples = 10"),
+    _campaign("campaign_jobs_zero.toml", "executor.jobs must be an integer in [1, 1024]", "jobs = 0"),
+    _campaign("campaign_slurm_time.toml", "executor.time: expected a wall time", "time = \"1:60:00\""),
+    _campaign("campaign_slurm_mem.toml", "executor.mem: expected a memory size", "mem = \"-4G\""),
+    _campaign("campaign_radii_weights.toml", "weights must have one entry per radius", "2 radii, 1 weight"),
+    _campaign("campaign_gaps_unknown.toml", "model.gaps[1] must be one of", "a gap family 'gaussian'"),
+    _campaign("campaign_executor_kind.toml", "executor.kind must be one of local, slurm, pbs", "kind kubernetes"),
+    _campaign("campaign_bad_name.toml", "campaign.name must match", "name 'a b'"),
+    _campaign("campaign_missing_name.toml", "missing key campaign.name", "no name"),
+    _campaign("campaign_missing_phi.toml", "engine.n and engine.phi (or sweep.n / sweep.phi) are required", "no phi"),
+    _campaign("campaign_both_places.toml", "mu is set in both [engine] and [sweep]", "mu in [engine] and [sweep]"),
+    _campaign("campaign_empty_grid.toml", "sweep.phi must be a non-empty list", "an empty grid: phi = []"),
+    _campaign("campaign_sweep_scalar.toml", "sweep.phi must be a non-empty list", "a scalar to sweep"),
+    _campaign("campaign_no_sweep_tables.toml", "[sweep] must be a table", "sweep = [] (no tables)"),
+    _campaign("campaign_huge_grid.toml", "the campaign has 10201 points; at most 10000", "a 101 x 101 grid"),
+    _campaign("campaign_template_dir_missing.toml", "engine.template_dir", "template_dir that does not exist"),
+    _campaign("campaign_broken_template.toml", "'wall_lo' is undefined",
+              "a template of the user's with an undefined variable: refused before any point runs",
+              extra=("templates_broken",)),
+    # ---- command-line arguments out of range
+    _cli("run_n_too_small", RUN[:4] + ("1",) + RUN[5:], "n must be in [2, 10000000], got 1", "run --n 1"),
+    _cli("run_phi_too_high", RUN[:6] + ("0.95",) + RUN[7:], "phi must be in (0, 0.9)", "run --phi 0.95"),
+    _cli("run_mu_nan", RUN[:8] + ("nan",) + RUN[9:], "--mu: expected a finite number", "run --mu nan"),
+    _cli("run_seed_negative", RUN[:10] + ("-1",) + RUN[11:], "seed must be in [0, 899999000]", "run --seed -1"),
+    _cli("run_engine_unknown", RUN[:2] + ("gromacs",) + RUN[3:], "invalid choice: 'gromacs'", "run --engine gromacs"),
+    _cli("run_timeout_zero", RUN + ("--timeout", "0"), "--timeout: expected > 0.0", "run --timeout 0"),
+    _cli("run_np_zero", RUN + ("--np", "0"), "--np: expected >= 1", "run --np 0"),
+    _cli("run_np_huge", RUN + ("--np", "300"), "--np: expected <= 256", "run --np 300"),
+    _cli("run_growth_zero", RUN + ("--growth-steps", "0"), "growth_steps must be in [1", "run --growth-steps 0"),
+    _cli("run_weights_mismatch", RUN + ("--radii", "43,29", "--weights", "1"), "weights must have one entry per radius",
+         "run --radii 43,29 --weights 1"),
+    _cli("run_template_dir_missing", RUN + ("--template-dir", "nowhere"), "template folder 'nowhere' is not a directory",
+         "run --template-dir of a missing folder"),
+    _cli("run_output_is_a_file", RUN[:-1] + ("afile",), "exists and is not a directory", "run -o FILE",
+         make=("afile",)),
+    _cli("render_n_huge", ("render", "--engine", "lammps", "--n", "10000000000"), "n must be in [2, 10000000]",
+         "render --n 10^10"),
+    _cli("analyze_jobs_zero", ("analyze", "{square4}", "--jobs", "0"), "--jobs: expected >= 1", "analyze --jobs 0"),
+    _cli("analyze_bins_zero", ("analyze", "{square4}", "--bins", "0", "--plot", "plots"), "--bins: expected >= 1",
+         "analyze --bins 0"),
+    _cli("analyze_frames_step_zero", ("analyze", "{square4}", "--frames", "1:2:0"), "STEP must not be 0",
+         "analyze --frames 1:2:0"),
+    _cli("analyze_frames_text", ("analyze", "{square4}", "--frames", "a:b"), "expected integers in START:STOP:STEP",
+         "analyze --frames a:b"),
+    _cli("analyze_frames_past_end", ("analyze", "{square4}", "--frames", "10:", "-o", "out.h5"),
+         "no complete frames selected (--frames 10::)", "analyze --frames 10: of a 3-frame dump"),
+    _cli("analyze_region_range", ("analyze", "{square4}", "--region", "inner=1.5"), "the fraction must be in (0, 1]",
+         "analyze --region inner=1.5"),
+    _cli("analyze_region_unknown", ("analyze", "{square4}", "--region", "outer=0.5"), "expected inner=FRACTION",
+         "analyze --region outer=0.5"),
+    _cli("analyze_radius_map_text", ("analyze", "{square4}", "--radius-map", "1=abc"), "expected TYPE=RADIUS",
+         "analyze --radius-map 1=abc"),
+    _cli("analyze_radius_map_negative", ("analyze", "{square4}", "--radius-map", "1=-2"),
+         "radius_map radius -2.0 for type 1 must be a finite number > 0", "analyze --radius-map 1=-2"),
+    _cli("analyze_radius_column_unknown", ("analyze", "{square4}", "--radius-column", "nosuch", "-o", "out.h5"),
+         "unknown radius column 'nosuch'", "analyze --radius-column nosuch"),
+    _cli("analyze_output_folder_missing", ("analyze", "{square4}", "-o", "nowhere/out.h5"),
+         "folder", "analyze -o into a missing folder"),
+    _cli("analyze_output_is_folder", ("analyze", "{square4}", "-o", "."), "is a directory", "analyze -o ."),
+    _cli("analyze_plot_under_a_file", ("analyze", "{square4}", "-o", "out.h5", "--plot", "afile/plots"),
+         "afile is not a folder", "analyze --plot below a file (checked before -o is written)", make=("afile",)),
+    _cli("analyze_format_unknown", ("analyze", "{square4}", "--format", "xyz"), "invalid choice: 'xyz'",
+         "analyze --format xyz"),
+    _cli("analyze_input_missing", ("analyze", "nope.dump", "-o", "out.h5"), "nope.dump: no such file",
+         "analyze of a missing file"),
+    _cli("analyze_input_is_folder", ("analyze", ".", "-o", "out.h5"), "is a directory", "analyze of a folder"),
+    _cli("model_gap_negative", ("model", "--gaps", "delta:-1"), "must be a finite number >= 0, got -1.0",
+         "model --gaps delta:-1"),
+    _cli("model_gap_huge", ("model", "--gaps", "exponential:1e300", "--plot", "plots"),
+         "the gaps are too large for the radii", "model --gaps exponential:1e300 (was: the OOM killer)"),
+    _cli("model_contact_range", ("model", "--gaps", "contact:2:0.1"), "p_z must be in [0, 1]",
+         "model --gaps contact:2:0.1"),
+    _cli("model_family_unknown", ("model", "--gaps", "gaussian:1"), "unknown gap family 'gaussian'",
+         "model --gaps gaussian:1"),
+    _cli("model_samples_zero", ("model", "--gaps", "delta:1", "--samples", "0"), "--samples: expected >= 1",
+         "model --samples 0"),
+    _cli("model_empirical_missing", ("model", "--gaps", "empirical:nope.h5"), "nope.h5: no such file",
+         "model --gaps empirical:FILE of a missing file"),
+    _cli("compare_not_hdf5", ("compare", "{square4}"), "is not a readable HDF5 file", "compare of a dump"),
+    _cli("campaign_file_missing", ("campaign", "nope.toml"), "no such campaign file", "campaign of a missing file"),
+    _cli("campaign_option_jobs_zero", ("campaign", "nope.toml", "--jobs", "0"), "--jobs: expected >= 1", "campaign --jobs 0"),
+    _cli("campaign_task_negative", ("campaign-task", ".", "-1"), "INDEX: expected >= 0", "campaign-task DIR -1"),
+    _cli("campaign_task_not_a_campaign", ("campaign-task", ".", "0"), "is not a campaign folder",
+         "campaign-task of a folder that is not a campaign's"),
+    _cli("status_not_a_campaign", ("status", "."), "is not a campaign folder", "status of a plain folder"),
+    _cli("collect_not_a_campaign", ("collect", "."), "is not a campaign folder", "collect of a plain folder"),
+    _cli("report_no_results", ("report", "."), "no campaign results", "report of a folder without campaign.h5"),
+    _cli("example_n_zero", ("example", "--n", "0"), "--n: expected >= 1", "example --n 0"),
+    _cli("example_n_huge", ("example", "--n", "100000000"), "--n: expected <= 10000000", "example --n 10^8"),
+    _cli("no_command", (), "the following arguments are required: COMMAND", "granopack without a command"),
+]
+
+
+def by_name() -> dict[str, Bad]:
+    names = [b.name for b in CORPUS]
+    assert len(names) == len(set(names)), "corpus names must be unique"
+    return {b.name: b for b in CORPUS}
+
+
+def markdown_table() -> str:
+    """The corpus as the Markdown table of docs/reliability.md."""
+    rows = ["| # | kind | input | command | the one line says | left behind |", "|---|---|---|---|---|---|"]
+    for k, b in enumerate(CORPUS, 1):
+        shown = " ".join(a.replace("|", "\\|") for a in b.command(Path(".")))
+        shown = shown.replace(str(GOOD_DUMP), "square4.dump")
+        what, expect = b.what.replace("|", "\\|"), b.expect.replace("|", "\\|")
+        rows.append(f"| {k} | {b.kind} | {what} | `granopack {shown}` | …{expect}… | nothing |")
+    return "\n".join(rows) + "\n"
