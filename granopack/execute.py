@@ -119,6 +119,8 @@ def run_point(campaign: Campaign, point: Point, *, ranks: int = 1) -> Outcome:
         return Outcome(point.index, point.key, "skipped")
     start = time.perf_counter()
     folder.mkdir(parents=True, exist_ok=True)
+    for stale in folder.glob(".*.tmp"):  # of a writer killed mid-write (SIGKILL); the folder is this point's
+        stale.unlink(missing_ok=True)
     (folder / ERROR_NAME).unlink(missing_ok=True)
     log_tail = ""
     try:
