@@ -190,3 +190,150 @@ def test_full_disk_during_a_campaign_loses_no_finished_point(small_disk):
     _, points, failures = read_campaign(out / "campaign.h5")
     assert sorted(p.key for p in points) == sorted(result_stamps(out)) and not failures
     assert not stray_files(out), stray_files(out)
+
+
+# ------------------------------------------------------------------------------------------------
+# an engine killed mid-run, an engine timeout: that point fails with its log tail, the others finish
+
+SLOW_SWEEP = """
+[[sweep]]
+phi = [0.70, 0.72, 0.74]
+growth_steps = [2000]
+
+[[sweep]]
+phi = [0.71]
+growth_steps = [5000000]   # minutes: it is still running when it is killed / times out
+"""
+
+
+def check_one_failed_point(path: Path, slow: Path, first: subprocess.CompletedProcess, error: str) -> dict:
+    out = path.parent / "out"
+    assert first.returncode == 1, first.stderr  # some point failed
+    summary = json.loads(first.stdout)
+    assert (summary["done"], summary["failed"], summary["pending"]) == (3, 1, 0)
+    record = json.loads((slow / "error.json").read_text())
+    assert error in record["error"], record
+    screen = (slow / "lammps.out").read_text().splitlines()
+    assert record["log_tail"].splitlines() == screen[-len(record["log_tail"].splitlines()):]  # the engine's own log
+    assert len(record["log_tail"].splitlines()) >= 10, record["log_tail"]
+    _, points, failures = read_campaign(out / "campaign.h5")
+    assert len(points) == 3 and [f["key"] for f in failures] == [slow.name]
+    assert failures[0]["log_tail"] == record["log_tail"]
+    assert not engines_running_in(out / "runs")
+    return record
+
+
+@needs_lmp
+def test_an_engine_killed_mid_run_fails_its_point_and_the_others_finish(tmp_path):
+    path = write_campaign(tmp_path, replicas=1, sweep=SLOW_SWEEP)
+    slow = point_folder(path, growth_steps=5_000_000)
+    proc = subprocess.Popen([str(GRANOPACK), "campaign", str(path), "--json"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        lmp = wait_for_engine(slow, proc)
+        time.sleep(0.5)  # well inside its growth
+        os.kill(lmp, signal.SIGKILL)  # as the OOM killer or a node failure would
+        stdout, stderr = proc.communicate(timeout=300)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    check_one_failed_point(path, slow, subprocess.CompletedProcess(proc.args, proc.returncode, stdout, stderr),
+                           "lammps exited with code -9")
+
+
+@needs_lmp
+def test_an_engine_timeout_fails_its_point_and_the_others_finish(tmp_path):
+    path = write_campaign(tmp_path, replicas=1, timeout=6, sweep=SLOW_SWEEP)
+    slow = point_folder(path, growth_steps=5_000_000)
+    first = granopack("campaign", path, "--json", timeout=300)
+    record = check_one_failed_point(path, slow, first, "lammps exceeded the timeout of 6 s")
+    assert record["type"] == "EngineTimeoutError"
+
+
+# ------------------------------------------------------------------------------------------------
+# SIGKILL of the campaign process at random moments, again and again
+
+
+ROUNDS = 20
+
+
+def check_after_kill(out: Path, stamps: dict) -> dict:
+    """What must hold after any kill: every stored result complete and unchanged, campaign.h5 (if
+    any) complete and a subset of the stored results, no process left."""
+    now = result_stamps(out)
+    assert {k: now[k] for k in stamps} == stamps, "a finished point was changed or lost"
+    for key in now.keys() - stamps.keys():
+        read_point(out / "runs" / key / "result.h5")  # accepted only if complete
+    if (out / "campaign.h5").exists():
+        with h5py.File(out / "campaign.h5", "r") as h5:
+            assert h5.attrs["complete"]
+        attrs, points, _ = read_campaign(out / "campaign.h5")
+        keys = [p.key for p in points]
+        assert len(keys) == len(set(keys)) == attrs["n_done"] and set(keys) <= set(now)
+    assert not engines_running_in(out / "runs")
+    return now
+
+
+@needs_lmp
+def test_sigkill_of_the_campaign_at_random_moments_loses_nothing(tmp_path):
+    """20 times: start the campaign (6 points of N = 300, 2 workers), SIGKILL the campaign process
+    alone after a random delay, check what is left. When a campaign has finished all its points,
+    a rerun must find it complete, each point exactly once, and the next rounds use a fresh
+    campaign (another seed), so every kill falls into real work."""
+    rng = random.Random(8)
+    mark = uuid.uuid4().hex
+    env = dict(os.environ, GRANOPACK_TEST_MARK=mark)
+    kills, generation, seen = 0, 0, {"engines running": 0, "no engine running": 0, "finished first": 0}
+    finished_generations = []
+    path = write_campaign(tmp_path / "g0", seed=100)
+    stamps: dict = {}
+    while kills < ROUNDS:
+        out = path.parent / "out"
+        proc = subprocess.Popen([str(GRANOPACK), "campaign", str(path), "--json"], stdout=subprocess.DEVNULL,
+                                stderr=subprocess.PIPE, env=env, start_new_session=True)
+        deadline = time.monotonic() + rng.uniform(0.1, 3.0)  # start-up ~1.2 s, then ~1.6 s of engines
+        while time.monotonic() < deadline and proc.poll() is None:
+            time.sleep(0.01)
+        if proc.poll() is None:
+            below = descendants(proc.pid)
+            running = bool(engines_running_in(out / "runs")) if out.exists() else False
+            os.kill(proc.pid, signal.SIGKILL)  # the campaign process alone, as the OOM killer would
+            proc.wait(timeout=30)
+            kills += 1
+            seen["engines running" if running else "no engine running"] += 1
+            assert not wait_until_gone(below, timeout=10), "workers or engines outlived the campaign"
+        else:
+            assert proc.returncode == 0, proc.stderr.read().decode()
+            seen["finished first"] += 1
+        proc.stderr.close()
+        deadline = time.monotonic() + 10
+        while marked_processes(mark):  # PDEATHSIG is asynchronous: give the kernel a moment
+            assert time.monotonic() < deadline, f"processes left: {marked_processes(mark)}"
+            time.sleep(0.05)
+        stamps = check_after_kill(out, stamps)
+        if len(stamps) == 6:  # this campaign is done: a rerun must change nothing, then a fresh one
+            rerun = granopack("campaign", path, "--json", env=env)
+            assert rerun.returncode == 0, rerun.stderr
+            summary = json.loads(rerun.stdout)
+            assert summary["done"] == summary["total"] == 6 and summary["ran"] == 0
+            _, points, failures = read_campaign(out / "campaign.h5")
+            assert sorted(p.key for p in points) == sorted(stamps) and not failures
+            assert result_stamps(out) == stamps
+            assert not [p for p in stray_files(out) if p.parent != out], "a killed point's .tmp file stayed"
+            finished_generations.append(path)
+            generation += 1
+            path, stamps = write_campaign(tmp_path / f"g{generation}", seed=100 + generation), {}
+    # the last campaign: a rerun finishes the rest, every completed point exactly once
+    rerun = granopack("campaign", path, "--json", env=env)
+    assert rerun.returncode == 0, rerun.stderr
+    summary = json.loads(rerun.stdout)
+    assert summary["done"] == summary["total"] == 6 and summary["ran"] == 6 - len(stamps)
+    out = path.parent / "out"
+    _, points, failures = read_campaign(out / "campaign.h5")
+    keys = [p.key for p in points]
+    assert len(keys) == len(set(keys)) == 6 and not failures
+    assert {k: v for k, v in result_stamps(out).items() if k in stamps} == stamps
+    assert not [p for p in stray_files(out) if p.parent != out], "a killed point's .tmp file stayed"
+    assert not marked_processes(mark)
+    strays = [p.name for g in [*finished_generations, path] for p in stray_files(g.parent / "out")]
+    print(f"\n{kills} kills over {generation + 1} campaigns: {seen}; campaign-level .tmp files left: {strays}")
