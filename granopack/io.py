@@ -193,6 +193,8 @@ def _int_array(value, n: int, name: str, where: str) -> np.ndarray:
     if arr.dtype.kind == "f":
         if not (np.all(np.isfinite(arr)) and np.all(arr == np.round(arr))):
             raise InputError(f"{where}{name} must be integers, got non-integral values")
+        if not np.all(np.abs(arr) < _MAX_EXACT):
+            raise InputError(f"{where}{name} must be integers below 2**53 in magnitude")
     elif arr.dtype.kind not in "iub":
         raise InputError(f"{where}{name} must be integers, got dtype {arr.dtype}")
     return np.array(arr, dtype=np.int64)
@@ -384,11 +386,12 @@ def _lammps_frames(lines: _Lines, *, parse: bool, units: str | None = None):
         body = lines.readlines(n)
         if len(body) < n:
             raise _Truncated(frame, f"the file ends after {len(body)} of {n} atom lines")
-        if b"ITEM:" in b"".join(body):
-            k = next(k for k, b in enumerate(body) if b.startswith(b"ITEM:"))
-            raise InputError(
-                f"{_where(src, frame.atoms_line + k)}the frame has {k} atom lines but 'ITEM: NUMBER OF ATOMS' says {n}"
-            )
+        if b"ITEM:" in b"".join(body):  # a quick test; an 'ITEM:' inside an atom line is the parser's to refuse
+            k = next((k for k, b in enumerate(body) if b.lstrip().startswith(b"ITEM:")), None)
+            if k is not None:
+                raise InputError(
+                    f"{_where(src, frame.atoms_line + k)}the frame has {k} atom lines but 'ITEM: NUMBER OF ATOMS' says {n}"
+                )
         pending = lines.readline()
         if pending.strip() and not pending.startswith(b"ITEM:"):
             raise InputError(
@@ -714,9 +717,9 @@ def _lammps_packing(name, frame: _Frame, body, radius_column, radius_map, length
     for what in ("id", "type"):
         if what in data:
             v = data[what]
-            bad = np.flatnonzero(v != np.round(v))
+            bad = _not_integers(v)
             if bad.size:
-                raise InputError(f"{_where(src, _atom_line(frame, bad[0], ids, mda))}{what} {float(v[bad[0]])!r} is not an integer")
+                raise InputError(f"{_where(src, _atom_line(frame, bad[0], ids, mda))}{_integer_problem(what, v[bad[0]])}")
     order = np.argsort(ids, kind="stable")
     data = {k: v[order] for k, v in data.items()}
     ids = ids[order]
@@ -1166,11 +1169,28 @@ def _table(rows, cols, lines_no, src, name) -> dict[str, np.ndarray]:
     return {c: arr[:, k] for k, c in enumerate(cols)}
 
 
+#: Ids, types and frame labels are parsed as float64, exact for integers below 2**53 only (a
+#: larger number in the file may already have been rounded to another integer).
+_MAX_EXACT = 2.0**53
+
+
+def _not_integers(values: np.ndarray) -> np.ndarray:
+    """Indices of the values that are not exact integers (fractional, or not below 2**53)."""
+    return np.flatnonzero((values != np.round(values)) | ~(np.abs(values) < _MAX_EXACT))
+
+
+def _integer_problem(what: str, value) -> str:
+    value = float(value)
+    if value == round(value):
+        return f"{what} {value!r} is too large; expected an integer below 2**53 in magnitude"
+    return f"{what} {value!r} is not an integer"
+
+
 def _ints(values: np.ndarray, what: str, src, lines_no=None) -> np.ndarray:
-    bad = np.flatnonzero(values != np.round(values))
+    bad = _not_integers(values)
     if bad.size:
         line = lines_no[bad[0]] if lines_no is not None else None
-        raise InputError(f"{_where(src, line)}{what} {float(values[bad[0]])!r} is not an integer")
+        raise InputError(f"{_where(src, line)}{_integer_problem(what, values[bad[0]])}")
     return values.astype(np.int64)
 
 
