@@ -175,3 +175,31 @@ def test_a_cut_final_dump_is_an_engine_failure_not_stop_iteration(tmp_path):
     dump.write_text("")
     with pytest.raises((InputError, EngineFailedError), match="final.dump"):
         verify_packing(result)
+
+
+def test_an_atom_line_holding_item_is_a_field_error_not_a_runtime_error(tmp_path):
+    # found by the fuzzer: 'ITEM:' inside (not at the start of) an atom line made the reader's
+    # next() raise StopIteration inside a generator, i.e. RuntimeError
+    path = tmp_path / "item.dump"
+    path.write_text(FRAME.format(n=4).replace("3 1 1.0 3.0", "3 ITEM: 1.0 3.0"))
+    with pytest.raises(InputError, match="line 10: atom line '3 ITEM: 1.0 3.0 0.0 1.0': type is 'ITEM:'"):
+        list(read_lammps_dump(path))
+
+
+@pytest.mark.parametrize("column, value", [("frame", "1e30"), ("id", "1e30"), ("id", "9007199254740993")])
+def test_integers_beyond_2_53_are_refused_not_cast_to_garbage(tmp_path, column, value):
+    # found by the fuzzer: a frame label or id of 1e30 was cast to int64 (RuntimeWarning, garbage);
+    # ids parsed as float64 are exact only up to 2**53
+    from granopack.io import read_plain
+
+    path = tmp_path / "big.txt"
+    row = {"frame": "7", "id": "1", "x": "1.0", "y": "1.0", "r": "0.5", column: value}
+    path.write_text("frame id x y r\n" + " ".join(row.values()) + "\n7 2 3.0 1.0 0.5\n")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(InputError, match=f": {column} .* is too large; expected an integer below 2\\*\\*53"):
+            list(read_plain(path))
+    dump = tmp_path / "big.dump"
+    dump.write_text(FRAME.format(n=4).replace("\n3 1 1.0", "\n1e30 1 1.0"))
+    with pytest.raises(InputError, match="line 10: id 1e\\+30 is too large"):
+        list(read_lammps_dump(dump))
