@@ -248,10 +248,10 @@ def by_name() -> dict[str, Bad]:
 
 def markdown_table() -> str:
     """The corpus as the Markdown table of docs/reliability.md."""
-    rows = ["| # | kind | input | command | the one line says | left behind |", "|---|---|---|---|---|---|"]
+    rows = ["| # | name | kind | input | command | the one line says | left behind |", "|---|---|---|---|---|---|---|"]
     for k, b in enumerate(CORPUS, 1):
         shown = " ".join(a.replace("|", "\\|") for a in b.command(Path(".")))
         shown = shown.replace(str(GOOD_DUMP), "square4.dump")
         what, expect = b.what.replace("|", "\\|"), b.expect.replace("|", "\\|")
-        rows.append(f"| {k} | {b.kind} | {what} | `granopack {shown}` | …{expect}… | nothing |")
+        rows.append(f"| {k} | {b.name} | {b.kind} | {what} | `granopack {shown}` | …{expect}… | nothing |")
     return "\n".join(rows) + "\n"
