@@ -34,7 +34,7 @@ class Bad:
     files: tuple[str, ...] = ()
     make: tuple[str, ...] = ()  # empty files the command finds in its folder (e.g. a file where a folder goes)
 
-    def command(self, folder: Path) -> list[str]:
+    def command(self) -> list[str]:
         subst = {"{f}": self.files[0] if self.files else "", "{square4}": str(GOOD_DUMP)}
         return [subst.get(a, a) for a in self.argv]
 
@@ -250,7 +250,7 @@ def markdown_table() -> str:
     """The corpus as the Markdown table of docs/reliability.md."""
     rows = ["| # | name | kind | input | command | the one line says | left behind |", "|---|---|---|---|---|---|---|"]
     for k, b in enumerate(CORPUS, 1):
-        shown = " ".join(a.replace("|", "\\|") for a in b.command(Path(".")))
+        shown = " ".join(a.replace("|", "\\|") for a in b.command())
         shown = shown.replace(str(GOOD_DUMP), "square4.dump")
         what, expect = b.what.replace("|", "\\|"), b.expect.replace("|", "\\|")
         rows.append(f"| {k} | {b.name} | {b.kind} | {what} | `granopack {shown}` | …{expect}… | nothing |")

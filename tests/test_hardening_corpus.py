@@ -44,7 +44,7 @@ def run_one(bad: Bad, root: Path) -> Ran:
         (work / name).write_text("")
     before = tree(work)
     env = dict(os.environ, TMPDIR=str(tmpdir))
-    out = subprocess.run([str(GRANOPACK), *bad.command(work)], cwd=work, env=env, capture_output=True, text=True,
+    out = subprocess.run([str(GRANOPACK), *bad.command()], cwd=work, env=env, capture_output=True, text=True,
                          timeout=120)
     return Ran(out, work, tmpdir, before)
 
