@@ -157,6 +157,16 @@ def test_a_failed_point_is_recorded_with_its_log_and_the_others_finish(tmp_path,
     assert "relaxation" in failures[0]["error"] and failures[0]["log_tail"]
 
 
+def test_output_folder_from_the_command_line(tmp_path, capsys):
+    path = campaign_file(tmp_path, phis=(0.72,), replicas=1)
+    elsewhere = tmp_path / "scratch" / "mine"
+    assert main(["campaign", str(path), "-o", str(elsewhere), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["output"] == str(elsewhere)
+    assert len(list(elsewhere.glob("runs/*/result.h5"))) == 1 and not (tmp_path / "out").exists()
+    assert main(["status", str(elsewhere), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["done"] == 1
+
+
 def test_dry_run_renders_and_runs_nothing(tmp_path, capsys):
     path = campaign_file(tmp_path)
     assert main(["campaign", str(path), "--dry-run", "--json"]) == 0

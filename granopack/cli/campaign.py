@@ -28,6 +28,9 @@ def add_parser(sub) -> None:
                    help="local worker processes (default [executor] jobs, else the number of cores)")
     p.add_argument("--backend", choices=("local", "slurm", "pbs"), default=None,
                    help="where to run (default [executor] kind); slurm/pbs submit a job array")
+    p.add_argument("-o", "--output", metavar="DIR", default=None,
+                   help="the campaign folder, instead of the file's [campaign] output (which must stay "
+                   "next to the campaign file): e.g. a folder on scratch")
     p.add_argument("--dry-run", action="store_true",
                    help="render every input and print the plan (cluster: write the batch script) without running")
     add_json_flag(p)
@@ -72,7 +75,7 @@ def run_campaign(args: argparse.Namespace) -> int:
     from ..campaign import load
     from ..execute import prepare, run_local, status
 
-    campaign = load(args.file)
+    campaign = load(args.file, output=None if args.output is None else Path(args.output).absolute())
     backend = args.backend or campaign.executor["kind"]
     if args.dry_run:
         return _dry_run(campaign, backend, args.json)
