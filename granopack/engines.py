@@ -30,7 +30,6 @@ from pathlib import Path
 import jinja2
 import numpy as np
 from jinja2.loaders import split_template_path
-from scipy.spatial import cKDTree
 
 from .box import Box
 from .errors import InputError
@@ -488,7 +487,7 @@ def render(params: GrowthParameters, engine: str, *, template_dir=None) -> str:
 # granopack's own checks of an engine's output
 
 
-def _tree(positions: np.ndarray, radii: np.ndarray, box: Box) -> tuple[cKDTree, np.ndarray]:
+def _tree(positions: np.ndarray, radii: np.ndarray, box: Box):
     pos = np.asarray(positions, dtype=np.float64) - np.asarray(box.lo)
     sizes = np.empty(2)
     for axis in range(2):
@@ -500,6 +499,8 @@ def _tree(positions: np.ndarray, radii: np.ndarray, box: Box) -> tuple[cKDTree, 
             shift = pos[:, axis].min()
             pos[:, axis] -= shift
             sizes[axis] = 2.0 * (pos[:, axis].max() + 4.0 * float(radii.max())) + 1.0
+    from scipy.spatial import cKDTree  # here, not at import: every CLI start would pay for it
+
     return cKDTree(pos, boxsize=sizes), pos
 
 

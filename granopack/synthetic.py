@@ -8,7 +8,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from .box import Box
 from .errors import InputError
@@ -52,6 +51,8 @@ def bidisperse_disks(
     radii : (n,) float64
     box : Box
     """
+    from scipy.spatial import cKDTree  # here: the constants above are imported by every CLI start
+
     if not (isinstance(n, (int, np.integer)) and n >= 1):
         raise InputError(f"n must be an integer >= 1, got {n!r}")
     if not (0 < phi < 0.9):

@@ -6,8 +6,6 @@ import time
 
 import numpy as np
 
-from ..synthetic import bidisperse_disks
-from ..tessellation import laguerre
 from ._common import add_json_flag, number, print_json, print_table
 
 
@@ -28,6 +26,9 @@ def add_parser(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..synthetic import bidisperse_disks
+    from ..tessellation import laguerre
+
     pos, rad, box = bidisperse_disks(args.n, args.phi, seed=args.seed, periodic=not args.bounded)
     start = time.perf_counter()
     tess = laguerre(pos, rad, box)
