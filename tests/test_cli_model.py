@@ -122,3 +122,11 @@ def test_installed_script():
     bad = subprocess.run([exe, "model", "--gaps", "exponential:-1"], capture_output=True, text=True, timeout=60)
     assert bad.returncode == 2 and bad.stdout == ""
     assert bad.stderr.count("\n") == 1 and "Exponential mean must be" in bad.stderr
+
+
+def test_samples_are_bounded_so_memory_stays_within_a_laptop(capsys):
+    # each sample keeps about 32 bytes: 10^8 is 3.2 GB, 10^9 would be 32 GB
+    with pytest.raises(SystemExit) as exc:
+        main(["model", "--gaps", "delta:1", "--samples", "1000000000"])
+    assert exc.value.code == 2
+    assert "argument --samples: expected <= 100000000" in capsys.readouterr().err

@@ -49,7 +49,7 @@ def add_parser(sub) -> None:
                    help="radii of P(r) (default 43,29, the paper's)")
     p.add_argument("--weights", type=_floats, default=None, metavar="W1,W2,...",
                    help="relative number of each radius (default 1,2 with the default radii, else equal)")
-    p.add_argument("--samples", type=number(int, 1, 10**9), default=10_000,
+    p.add_argument("--samples", type=number(int, 1, 10**8), default=10_000,
                    help="Monte Carlo cells (per sweep step); default 10000 as the paper")
     p.add_argument("--seed", type=number(int, 0), default=0, help="random seed (default 0)")
     p.add_argument("--redistribute", choices=REDISTRIBUTIONS, default="paper",
@@ -179,7 +179,7 @@ def _add_compare(sub) -> None:
                    help="P(r) of the model (default: the measured radii of each run and their frequencies)")
     p.add_argument("--weights", type=_floats, default=None, metavar="W1,W2,...",
                    help="relative number of each of --radii (default equal)")
-    p.add_argument("--samples", type=number(int, 1, 10**9), default=10_000,
+    p.add_argument("--samples", type=number(int, 1, 10**8), default=10_000,
                    help="Monte Carlo cells per family and run (default 10000)")
     p.add_argument("--seed", type=number(int, 0), default=0, help="random seed (default 0)")
     p.add_argument("--redistribute", choices=REDISTRIBUTIONS, default="paper", help="as for granopack model")
