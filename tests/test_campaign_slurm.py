@@ -126,3 +126,19 @@ def test_failed_tasks_show_in_status_and_collect_and_resubmission_reruns_only_th
     slurm_cluster.wait(job3["job_id"], n_tasks=1, timeout=240)
     assert lost.is_file()
     assert json.loads(granopack("collect", tmp_path / "camp", "--json", env=env).stdout)["done"] == 4
+
+
+def test_a_task_that_dies_before_its_points_shows_its_log_in_status(slurm_cluster, tmp_path):
+    env = slurm_cluster.env
+    # there is no `module` command on this node: the task dies in its set-up, before granopack runs
+    path = write(tmp_path, "nomodule", kind="slurm", output="camp",
+                 executor=f'partition = "{slurm_cluster.partition}"\nmodules = ["lammps/2023"]\npoints_per_task = 2')
+    job = json.loads(granopack("campaign", path, "--json", env=env).stdout)
+    assert job["tasks"] == 2
+    slurm_cluster.wait(job["job_id"], n_tasks=2, timeout=240)
+    out = granopack("status", tmp_path / "camp", env=env)
+    assert out.returncode == 0
+    assert "array task 0 ended without a result for point(s) 0, 1" in out.stdout
+    assert "module" in out.stdout  # the log's tail: 'module: command not found'
+    counts = json.loads(granopack("status", tmp_path / "camp", "--json", env=env).stdout)
+    assert counts["pending"] == 4 and [t["task"] for t in counts["failed_tasks"]] == [0, 1]

@@ -215,17 +215,46 @@ def run_status(args: argparse.Namespace) -> int:
     campaign = load_folder(args.folder)
     state = status(campaign, campaign.points)
     out = _counts(state)
-    out.update(_queue(Path(args.folder)))
+    queue = _queue(Path(args.folder))
+    out.update({k: v for k, v in queue.items() if k != "states"})
+    silent = _silent_tasks(campaign, state.pending, queue)
     if args.json:
+        if queue:  # a cluster submission: also the array tasks that died without a record
+            out["failed_tasks"] = [{"task": t, "points": pts, "log": str(log)} for t, pts, log in silent]
         print_json(out)
         return 0
     print_table(list(out.items()))
     for p, r in state.failed:
         print(f"\nfailed point {p.index} ({p.key}): {r.get('error', '')}")
-        tail = (r.get("log_tail") or "").strip().splitlines()[-8:]
-        for line in tail:
-            print(f"    {line}")
+        _print_tail(r.get("log_tail") or "")
+    for task, pts, log in silent:
+        print(f"\narray task {task} ended without a result for point(s) {', '.join(map(str, pts))}; {log}:")
+        _print_tail(log.read_text(encoding="utf-8", errors="replace"))
     return 0
+
+
+def _print_tail(text: str, lines: int = 8) -> None:
+    for line in text.strip().splitlines()[-lines:]:
+        print(f"    {line}")
+
+
+def _silent_tasks(campaign, pending, queue: dict) -> list:
+    """Array tasks of the last submission that left pending points and are no longer queued or
+    running, with their log (a task that died before any point could record its failure, e.g.
+    in a module or setup line): (task index, point indices, log path)."""
+    from ..scheduler import QUEUED_STATES, RUNNING_STATES, task_log
+
+    if not pending or "job_id" not in queue and "queued" not in queue:
+        return []
+    per_task = json.loads((campaign.output / JOBS_FILE).read_text())[-1].get("points_per_task", 1)
+    states = queue.get("states") or {}
+    found = []
+    for task in sorted({p.index // per_task for p in pending}):
+        log = task_log(campaign.output / "logs", task)
+        if log is None or states.get(task) in QUEUED_STATES | RUNNING_STATES:
+            continue
+        found.append((task, [p.index for p in pending if p.index // per_task == task], log))
+    return found
 
 
 def _counts(state) -> dict:
@@ -245,4 +274,4 @@ def _queue(folder: Path) -> dict:
     except (ValueError, KeyError, IndexError, SchedulerError, InputError):
         return {"queued": None, "running": None}
     return {"job_id": last["job_id"], "queued": sum(s in QUEUED_STATES for s in states.values()),
-            "running": sum(s in RUNNING_STATES for s in states.values())}
+            "running": sum(s in RUNNING_STATES for s in states.values()), "states": states}
