@@ -49,8 +49,17 @@ def add_parser(sub) -> None:
                    help="radii of P(r) (default 43,29, the paper's)")
     p.add_argument("--weights", type=_floats, default=None, metavar="W1,W2,...",
                    help="relative number of each radius (default 1,2 with the default radii, else equal)")
-    p.add_argument("--samples", type=number(int, 1, 10**8), default=10_000,
-                   help="Monte Carlo cells (per sweep step); default 10000 as the paper")
+    _model_options(p, samples="Monte Carlo cells (per sweep step); default 10000 as the paper")
+    p.add_argument("--plot", metavar="DIR", help="write PNGs: P(phi) for --gaps; sigma^2(phi) and n(phi) for --sweep")
+    add_json_flag(p)
+    p.set_defaults(run=run)
+    _add_compare(sub)
+
+
+def _model_options(p, *, samples: str) -> None:
+    """The options `model` and `compare` share: sample count, seed, the model's variants, what
+    to do with overlaps in measured gaps, worker processes."""
+    p.add_argument("--samples", type=number(int, 1, 10**8), default=10_000, help=samples)
     p.add_argument("--seed", type=number(int, 0), default=0, help="random seed (default 0)")
     p.add_argument("--redistribute", choices=REDISTRIBUTIONS, default="paper",
                    help="share of the leftover angle: paper = Eq. 3 as printed (default), exact = "
@@ -58,13 +67,9 @@ def add_parser(sub) -> None:
     p.add_argument("--construction", choices=CONSTRUCTIONS, default="half",
                    help="cell boundary at the half gap (default) or the radical (Voronoi-like) distance")
     p.add_argument("--negative-gaps", choices=("error", "clip", "drop"), default="clip",
-                   help="negative measured gaps (overlaps) in empirical:FILE: clip to 0, i.e. count them "
-                   "as contacts (default, as campaigns do), drop them, or refuse the file (error)")
+                   help="negative measured gaps (overlaps): clip to 0, i.e. count them as contacts "
+                   "(default, as campaigns do), drop them, or refuse the file (error)")
     p.add_argument("--jobs", type=number(int, 1, 256), default=1, help="worker processes (default 1)")
-    p.add_argument("--plot", metavar="DIR", help="write PNGs: P(phi) for --gaps; sigma^2(phi) and n(phi) for --sweep")
-    add_json_flag(p)
-    p.set_defaults(run=run)
-    _add_compare(sub)
 
 
 def parse_gaps(spec: str, negative: str = "error"):
@@ -179,15 +184,7 @@ def _add_compare(sub) -> None:
                    help="P(r) of the model (default: the measured radii of each run and their frequencies)")
     p.add_argument("--weights", type=_floats, default=None, metavar="W1,W2,...",
                    help="relative number of each of --radii (default equal)")
-    p.add_argument("--samples", type=number(int, 1, 10**8), default=10_000,
-                   help="Monte Carlo cells per family and run (default 10000)")
-    p.add_argument("--seed", type=number(int, 0), default=0, help="random seed (default 0)")
-    p.add_argument("--redistribute", choices=REDISTRIBUTIONS, default="paper", help="as for granopack model")
-    p.add_argument("--construction", choices=CONSTRUCTIONS, default="half", help="as for granopack model")
-    p.add_argument("--negative-gaps", choices=("error", "clip", "drop"), default="clip",
-                   help="negative measured gaps (overlaps): clip to 0 (default, as campaigns do), drop, "
-                   "or refuse the file (error)")
-    p.add_argument("--jobs", type=number(int, 1, 256), default=1, help="worker processes (default 1)")
+    _model_options(p, samples="Monte Carlo cells per family and run (default 10000)")
     p.add_argument("--plot", metavar="DIR", help="write PNGs: P(phi) overlay per run, sigma^2(phi) and n(phi) planes")
     add_json_flag(p)
     p.set_defaults(run=run_compare)
