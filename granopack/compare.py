@@ -20,6 +20,7 @@ from typing import Mapping
 import numpy as np
 from scipy import stats
 
+from . import _figures
 from .errors import InputError
 from .granocentric import Delta, Empirical, Exponential, ModelResult, Sweep, simulate
 
@@ -140,37 +141,6 @@ def predict_families(gaps, r_small: float, radii=None, weights=None, *, samples:
 
 # ------------------------------------------------------------------------------ plots
 
-def _figure(width=5.0, height=3.8):
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(width, height), dpi=120)
-    FigureCanvasAgg(fig)
-    return fig, fig.add_subplot(111)
-
-
-def _tex(label: str) -> str:
-    """'P^δ(s) sweep' -> mathtext '$P^{\\delta}(s)$ sweep' for legends; other labels unchanged."""
-    if not label.startswith("P^"):
-        return label
-    word, space, rest = label.partition(" ")
-    head, paren, tail = word[2:].partition("(")
-    head = head.replace("δ", r"\delta").replace("λ", r"\lambda")
-    return f"$P^{{{head}}}" + (f"({tail}" if paren else "") + "$" + space + rest
-
-
-def _save(fig, path) -> str:
-    from .store import _atomic_file
-
-    path = os.fspath(path)
-    folder = os.path.dirname(path)
-    if folder:
-        os.makedirs(folder, exist_ok=True)
-    fig.tight_layout()
-    with _atomic_file(path) as tmp:  # never a half-written PNG (a full disk), never through a link
-        fig.savefig(tmp, format=os.path.splitext(path)[1][1:] or "png")
-    return path
-
 
 def plot_pdf(measured_phi, models: Mapping[str, object], path, *, bins: int = 60, title: str | None = None) -> str:
     """Overlay of the measured P(φ) (line) and model P^g(φ) (markers), as the paper's Fig. 4.
@@ -195,19 +165,19 @@ def plot_pdf(measured_phi, models: Mapping[str, object], path, *, bins: int = 60
     pooled = np.concatenate([a for a in arrays.values()] + ([meas] if meas is not None else []))
     edges = np.histogram_bin_edges(pooled, bins=bins)
     centres = 0.5 * (edges[1:] + edges[:-1])
-    fig, ax = _figure()
+    fig, ax = _figures.figure()
     if meas is not None:
         dens, _ = np.histogram(meas, bins=edges, density=True)
         ax.plot(centres, dens, "k--", label=f"measured (N={meas.size})")
     for marker, (label, a) in zip("os^Dv<>", arrays.items()):
         dens, _ = np.histogram(a, bins=edges, density=True)
-        ax.plot(centres, dens, marker, ms=3.5, mfc="none", ls="", label=_tex(label))
+        ax.plot(centres, dens, marker, ms=3.5, mfc="none", ls="", label=_figures.tex(label))
     ax.set_xlabel("φ")
     ax.set_ylabel("P(φ)")
     if title:
         ax.set_title(title)
     ax.legend(fontsize=8)
-    return _save(fig, path)
+    return _figures.save(fig, path)
 
 
 def _xy(obj, y: str) -> tuple[np.ndarray, np.ndarray]:
@@ -224,22 +194,22 @@ def _xy(obj, y: str) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _plane(y: str, ylabel: str, measured, curves, points, path, title) -> str:
-    fig, ax = _figure()
+    fig, ax = _figures.figure()
     if measured is not None:
         mx, my = _xy(measured, y)
         ax.plot(mx, my, "ks", ms=5, label="measured")
     for marker, (label, obj) in zip("o+^Dv<>", (points or {}).items()):
         x, v = _xy(obj, y)
-        ax.plot(x, v, marker, ms=6, ls="", label=_tex(label))
+        ax.plot(x, v, marker, ms=6, ls="", label=_figures.tex(label))
     for style, (label, obj) in zip(("-", "--", "-.", ":"), (curves or {}).items()):
         x, v = _xy(obj, y)
-        ax.plot(x, v, style, lw=1.2, label=_tex(label))
+        ax.plot(x, v, style, lw=1.2, label=_figures.tex(label))
     ax.set_xlabel("φ̄")
     ax.set_ylabel(ylabel)
     if title:
         ax.set_title(title)
     ax.legend(fontsize=8)
-    return _save(fig, path)
+    return _figures.save(fig, path)
 
 
 def plot_variance_plane(path, *, measured=None, curves: Mapping[str, object] | None = None,

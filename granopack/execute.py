@@ -24,7 +24,7 @@ from pathlib import Path
 from ._process import die_with_parent
 from .campaign import Campaign, Point, load
 from .errors import InputError
-from .store import atomic_text
+from ._files import atomic_text
 
 RESULT_NAME = "result.h5"
 ERROR_NAME = "error.json"

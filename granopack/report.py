@@ -5,12 +5,12 @@ All figures are PNG, drawn with matplotlib's Agg canvas (no display needed).
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from . import _figures
 from .errors import InputError
 
 #: Report figure files, written into the campaign folder.
@@ -69,29 +69,10 @@ def fit_variance_line(phi_mean, phi_var) -> LineFit:
                    float(intercept), float(math.sqrt(var)) if var >= 0 else float("nan"), k)
 
 
-def _figure(width=5.0, height=3.8):
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(width, height), dpi=120)
-    FigureCanvasAgg(fig)
-    return fig, fig.add_subplot(111)
-
-
-def _save(fig, path) -> str:
-    from .store import _atomic_file
-
-    path = os.fspath(path)
-    fig.tight_layout()
-    with _atomic_file(path) as tmp:  # never a half-written PNG (a full disk), never through a link
-        fig.savefig(tmp, format=os.path.splitext(path)[1][1:] or "png")
-    return path
-
-
 def plot_p_phi(pooled, path, *, bins: int = 50, title: str | None = None) -> str:
     """P(φ) with P_L and P_S (they add up to P), from a `stats.PooledStats`."""
     h = pooled.p_phi(bins=bins)
-    fig, ax = _figure()
+    fig, ax = _figures.figure()
     ax.plot(h.centres, h.density, "k-", label="P(φ)")
     if pooled.large.any():
         ax.plot(h.centres, h.parts["large"], "--", label="P_L(φ)")
@@ -101,13 +82,13 @@ def plot_p_phi(pooled, path, *, bins: int = 50, title: str | None = None) -> str
     ax.set_title(title or f"φ̄ = {pooled.phi_mean:.4f}, σ² = {pooled.phi_var:.3g}  ({pooled.n_particles} cells)",
                  fontsize=9)
     ax.legend(frameon=False)
-    return _save(fig, path)
+    return _figures.save(fig, path)
 
 
 def plot_p_s(curves: dict, path, *, bins: int = 50, by_species: bool = False) -> str:
     """P(s / r_S) on a log scale: one line per labelled `stats.PooledStats` in `curves`
     (with `by_species`, also one per species pair of each)."""
-    fig, ax = _figure()
+    fig, ax = _figures.figure()
     for label, pooled in curves.items():
         h = pooled.p_s(bins=bins)
         ax.plot(h.centres, h.density, "-", label=label)
@@ -119,7 +100,7 @@ def plot_p_s(curves: dict, path, *, bins: int = 50, by_species: bool = False) ->
     ax.set_xlabel("s / r_S")
     ax.set_ylabel("P(s / r_S)")
     ax.legend(frameon=False, fontsize=8)
-    return _save(fig, path)
+    return _figures.save(fig, path)
 
 
 def campaign_report(folder) -> dict:
@@ -205,7 +186,7 @@ def _family_label(family: str) -> str:
 
 
 def _variance_figure(runs, fit: LineFit | None, path) -> str:
-    fig, ax = _figure()
+    fig, ax = _figures.figure()
     for marker, mu in zip("os^Dv<>", sorted({r["mu"] for r in runs})):
         sel = [r for r in runs if r["mu"] == mu]
         ax.plot([r["phi_mean"] for r in sel], [r["phi_var"] for r in sel], marker, ls="", ms=6, mfc="none",
@@ -218,11 +199,11 @@ def _variance_figure(runs, fit: LineFit | None, path) -> str:
     ax.set_xlabel("φ̄")
     ax.set_ylabel("σ²")
     ax.legend(frameon=False, fontsize=8)
-    return _save(fig, path)
+    return _figures.save(fig, path)
 
 
 def _gap_figure(runs, path) -> str:
-    fig, ax = _figure()
+    fig, ax = _figures.figure()
     for marker, mu in zip("os^Dv<>", sorted({r["mu"] for r in runs})):
         sel = [r for r in runs if r["mu"] == mu]
         x = [r["phi_mean"] for r in sel]
@@ -231,7 +212,7 @@ def _gap_figure(runs, path) -> str:
     ax.set_xlabel("φ̄")
     ax.set_ylabel("gap / r_S")
     ax.legend(frameon=False)
-    return _save(fig, path)
+    return _figures.save(fig, path)
 
 
 def _write_markdown(path: Path, summary: dict, fit: LineFit | None, families: list[str]) -> None:
@@ -258,6 +239,6 @@ def _write_markdown(path: Path, summary: dict, fit: LineFit | None, families: li
                  f"{r['phi_var']:.3e}", f"{r['s_mean_rs']:.3f}", f"{r['s_std_rs']:.3f}"]
         cells += [f"{r['model'][f]['phi_var']:.3e}" if f in r["model"] else "–" for f in families]
         lines.append("| " + " | ".join(cells) + " |")
-    from .store import atomic_text
+    from ._files import atomic_text
 
     atomic_text(path, "\n".join(lines) + "\n")  # never half-written, never through a link

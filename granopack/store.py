@@ -7,25 +7,23 @@ never a file that :func:`read_analysis` accepts. Readers refuse files without ``
 """
 from __future__ import annotations
 
-import contextlib
 import datetime as _dt
 import hashlib
-import io
 import json
 import math
 import os
-import tempfile
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from . import __version__
 from .box import Box
+from ._files import atomic_h5
 from .errors import InputError
 from .stats import SUMMARY_KEYS, FrameInfo, PooledStats
 
 __all__ = ["FORMAT", "SCHEMA_VERSION", "Analysis", "Run", "write_analysis", "read_analysis", "read_gaps",
-           "sha256_file", "atomic_h5", "atomic_text", "PointResult", "write_point", "read_point", "write_campaign",
+           "sha256_file", "PointResult", "write_point", "read_point", "write_campaign",
            "read_campaign", "CAMPAIGN_FORMAT"]
 
 #: Value of the root attribute ``format``.
@@ -140,75 +138,6 @@ def write_analysis(path, pooled: PooledStats, *, parameters: dict | None = None,
         raise InputError(f"analysis parameters are not JSON-serialisable: {exc}") from None
     with atomic_h5(path) as h5:
         _write(h5, pooled, params_json, hashes or {})
-
-
-@contextlib.contextmanager
-def _atomic_file(path):
-    """Yield a temporary file name in `path`'s folder; on success fsync it, give it the
-    permissions a plain new file would have (umask applied), rename it over `path` and fsync
-    the folder. On any error the temporary file is removed and `path` is untouched."""
-    target = os.path.abspath(os.fspath(path))
-    folder = os.path.dirname(target)
-    if os.path.isdir(target):
-        raise InputError(f"{os.fspath(path)} is a directory; expected an output file name")
-    if not os.path.isdir(folder):
-        raise InputError(f"cannot write {os.fspath(path)}: folder {folder} does not exist")
-    try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{os.path.basename(target)}.", suffix=".tmp", dir=folder)
-    except OSError as exc:
-        raise InputError(f"cannot write in {folder}: {exc.strerror or exc}") from None
-    os.close(fd)
-    try:
-        yield tmp
-        with open(tmp, "rb+") as fh:
-            os.fsync(fh.fileno())
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; results are often shared
-        os.replace(tmp, target)
-        tmp = None
-        dir_fd = os.open(folder, os.O_RDONLY)
-        try:
-            os.fsync(dir_fd)
-        finally:
-            os.close(dir_fd)
-    except OSError as exc:
-        raise InputError(f"cannot write {os.fspath(path)}: {exc.strerror or exc}") from None
-    finally:
-        if tmp is not None and os.path.exists(tmp):
-            os.unlink(tmp)
-
-
-@contextlib.contextmanager
-def atomic_h5(path):
-    """Write an HDF5 file atomically: yields an open h5py.File on a temporary file in the
-    same folder; on success sets the root attribute ``complete`` last, fsyncs, and renames it
-    over `path`. On any error the temporary file is removed and `path` is untouched.
-
-    Raises
-    ------
-    InputError
-        If the folder does not exist, `path` is a folder, or the disk refuses the write.
-    """
-    import h5py
-
-    with _atomic_file(path) as tmp:
-        # Built in memory, then written with plain file I/O: HDF5 meeting a full disk on its own
-        # writes raises RuntimeError, prints tracebacks from its destructors and can segfault.
-        image = io.BytesIO()
-        with h5py.File(image, "w") as h5:
-            yield h5
-            h5.flush()
-            h5.attrs["complete"] = True  # last: a reader accepts nothing without it
-        with open(tmp, "wb") as fh:
-            fh.write(image.getbuffer())
-
-
-def atomic_text(path, text: str) -> None:
-    """Write a text file atomically (same guarantees as :func:`atomic_h5`)."""
-    with _atomic_file(path) as tmp:
-        with open(tmp, "w", encoding="utf-8") as fh:
-            fh.write(text)
 
 
 def _unit(kind: str, length_unit: str | None) -> str:

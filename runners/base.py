@@ -21,7 +21,7 @@ from pathlib import Path
 from granopack._process import die_with_parent
 from granopack.engines import GrowthParameters, input_name, render
 from granopack.errors import InputError
-from granopack.store import atomic_text
+from granopack._files import atomic_text
 
 __all__ = [
     "DUMP_NAME",

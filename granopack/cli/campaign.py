@@ -133,7 +133,7 @@ def _cell(value) -> str:
 def _write_script(campaign, points, backend: str) -> Path:
     from ..execute import prepare
     from ..scheduler import BatchSettings, render_batch_script
-    from ..store import atomic_text
+    from .._files import atomic_text
 
     settings = campaign.executor.get("batch")
     if settings is None or settings.kind != backend:
@@ -151,7 +151,7 @@ def _write_script(campaign, points, backend: str) -> Path:
 def _submit(campaign, points, backend: str, as_json: bool) -> int:
     from ..execute import is_done
     from ..scheduler import submit
-    from ..store import atomic_text
+    from .._files import atomic_text
 
     script = _write_script(campaign, points, backend)
     per_task = campaign.executor["batch"].points_per_task if campaign.executor.get("batch") else 1
