@@ -39,16 +39,16 @@ def number(value: Any, key: str, lo: float = -math.inf, hi: float = math.inf, *,
     if not math.isfinite(x):
         raise InputError(f"{key} must be finite, got {value!r}", key=key)
     if x < lo or x > hi or (lo_open and x == lo) or (hi_open and x == hi):
-        raise InputError(f"{key} must be in {_interval(lo, hi, lo_open, hi_open)}, got {value!r}", key=key)
+        raise InputError(f"{key} must be {_interval(lo, hi, lo_open, hi_open)}, got {value!r}", key=key)
     return x
 
 
 def _interval(lo: float, hi: float, lo_open: bool, hi_open: bool) -> str:
     if hi == math.inf:
-        return f"{'>' if lo_open else '>='} {lo:g}".replace(">= -inf", "finite")
+        return f"{'>' if lo_open else '>='} {lo:g}"
     if lo == -math.inf:
         return f"{'<' if hi_open else '<='} {hi:g}"
-    return f"{'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
+    return f"in {'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
 
 
 def integer(value: Any, key: str, lo: int | None = None, hi: int | None = None) -> int:
@@ -104,7 +104,7 @@ class Alphabet:
     description : str
         In words, for messages: ``"letters, digits and _ . -"``.
     chars : str
-        A regex character-class body of the allowed characters (``r"A-Za-z0-9_.\-"``).
+        A regex character-class body of the allowed characters (``r"A-Za-z0-9_.\\-"``).
     first : str
         The class body the first character must match (often narrower).
     max_len : int

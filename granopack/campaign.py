@@ -20,10 +20,11 @@ from pathlib import Path
 from typing import Any, Callable
 
 from .engines import ENGINES, MAX_SEED, GrowthParameters
+from . import _checks
 from .errors import InputError
+from .families import measured_families
 
 NAME = re.compile(r"[A-Za-z0-9_-]{1,64}")
-GAP_FAMILIES = ("empirical", "empirical-cut", "exponential", "delta")
 MAX_POINTS = 10_000
 #: Engine parameters a campaign may set; the seed is derived per point, never given.
 ENGINE_FIELDS = tuple(f for f in GrowthParameters.field_names() if f != "seed")
@@ -206,12 +207,12 @@ def _campaign(path: Path, doc: dict, *, check_output: bool = True) -> Campaign:
 
     mod = _table(doc, "model", default={})
     _keys(mod, "model", {"gaps", "samples", "redistribute", "construction"})
-    gaps = mod.get("gaps", list(GAP_FAMILIES))
+    families = measured_families()
+    gaps = mod.get("gaps", list(families))
     if not isinstance(gaps, list) or not all(isinstance(g, str) for g in gaps) or len(set(gaps)) != len(gaps):
-        raise InputError(f"model.gaps must be a list of distinct names from {', '.join(GAP_FAMILIES)}, got {gaps!r}")
+        raise InputError(f"model.gaps must be a list of distinct names from {', '.join(families)}, got {gaps!r}")
     for i, g in enumerate(gaps):
-        if g not in GAP_FAMILIES:
-            raise InputError(f"model.gaps[{i}] must be one of {', '.join(GAP_FAMILIES)}, got {g!r}")
+        _checks.choice(g, f"model.gaps[{i}]", families)
     model = {
         "gaps": gaps,
         "samples": _int(mod, "model.samples", "samples", 100, 10**8, default=10_000),

@@ -4,8 +4,9 @@ Plain arrays in, small result objects and PNGs out:
 
 - :func:`compare`: differences in φ̄ and σ² and two distances between the distributions, the
   two-sample Kolmogorov–Smirnov statistic (with its p-value) and the 1-Wasserstein distance;
-- :func:`predict_families`: the paper's four P(s) for one measured run (P^exp, P^exp,cut,
-  P^λ and P^δ with λ = s̄ of the measured gaps);
+- :func:`predict_families`: the P(s) families of :mod:`granopack.families` built from one
+  measured run (the paper's four: P^exp, P^exp,cut, P^λ and P^δ with λ = s̄ of the measured gaps);
+- :func:`compare_runs`: every run of an analysis file against those families (``granopack compare``);
 - :func:`plot_pdf`, :func:`plot_variance_plane`, :func:`plot_neighbours`: overlay of measured and
   predicted P(φ), the σ²(φ̄) plane with measured points and model curves (Fig. 5a) and n̄(φ̄)
   (Fig. 5b). Matplotlib is used through its Agg canvas only; no window is ever opened.
@@ -22,13 +23,11 @@ from scipy import stats
 
 from . import _figures
 from .errors import InputError
-from .granocentric import Delta, Empirical, Exponential, ModelResult, Sweep, simulate
+from .families import GAP_FAMILIES, Empirical, predict_laws, sweep_families
+from .granocentric import ModelResult, Sweep, simulate, sweep
 
-__all__ = ["FAMILIES", "Comparison", "compare", "plot_neighbours", "plot_pdf", "plot_variance_plane",
+__all__ = ["Comparison", "compare", "compare_runs", "plot_neighbours", "plot_pdf", "plot_variance_plane",
            "predict_families", "sweep_range"]
-
-#: The paper's four gap laws, in its order, with their legend labels.
-FAMILIES = {"exp": "P^exp(s)", "exp_cut": "P^exp,cut(s)", "exponential": "P^λ(s)", "delta": "P^δ(s)"}
 
 
 def _phi_array(name: str, values) -> np.ndarray:
@@ -109,9 +108,9 @@ def compare(measured_phi, model) -> Comparison:
     )
 
 
-def predict_families(gaps, r_small: float, radii=None, weights=None, *, samples: int = 10_000,
+def predict_families(gaps, r_small: float, radii=None, weights=None, *, names=None, samples: int = 10_000,
                      seed: int | None = 0, negative: str = "error", **options) -> dict[str, ModelResult]:
-    """The model for one measured run with the paper's four P(s).
+    """The model for one measured run with the P(s) families built from its gaps.
 
     Parameters
     ----------
@@ -121,6 +120,10 @@ def predict_families(gaps, r_small: float, radii=None, weights=None, *, samples:
         r_S, the smallest radius: P^exp,cut keeps s < r_S.
     radii, weights : optional
         P(r), as for `granocentric.simulate` (default the paper's bidisperse mixture).
+    names : sequence of str, optional
+        Families of :data:`granopack.families.GAP_FAMILIES` that can be built from measured
+        gaps (default all of them: the paper's four, ``empirical``, ``empirical-cut``,
+        ``exponential`` and ``delta``, the last two with λ = s̄ of `gaps`).
     samples, seed : int
         Per family; every family uses the same seed.
     negative : {"error", "clip", "drop"}
@@ -131,12 +134,106 @@ def predict_families(gaps, r_small: float, radii=None, weights=None, *, samples:
     Returns
     -------
     dict
-        ``{"exp", "exp_cut", "exponential", "delta"}`` -> ModelResult, λ = s̄ of `gaps`.
+        Family name -> ModelResult, in the order of `names`.
     """
-    emp = Empirical(gaps, negative=negative)
-    laws = {"exp": emp, "exp_cut": Empirical(emp.samples, cut=r_small),
-            "exponential": Exponential(emp.mean), "delta": Delta(emp.mean)}
+    laws = predict_laws(Empirical(gaps, negative=negative), r_small, names)
     return {k: simulate(g, radii, weights, samples=samples, seed=seed, **options) for k, g in laws.items()}
+
+
+def compare_runs(pooled, source: str, *, radii=None, weights=None, samples: int = 10_000, seed: int | None = 0,
+                 negative: str = "error", plot_dir=None, **options) -> dict:
+    """Every run of an analysis against the model's families (``granopack compare``).
+
+    A run is the consecutive frames of one source file. For each, the model is run with the
+    families :func:`predict_families` builds from the run's gaps and with the run's measured
+    P(r) (its distinct radii, weighted by how often each occurs), unless `radii` is given.
+
+    Parameters
+    ----------
+    pooled : granopack.stats.PooledStats
+        The analysis (``read_analysis(path).pooled``).
+    source : str
+        The analysis file's name, for messages and the output.
+    radii, weights : sequence of float, optional
+        One P(r) for every run instead of the measured ones (`weights` default equal).
+    samples, seed, negative, **options
+        As for :func:`predict_families`.
+    plot_dir : path-like, optional
+        Write ``compare_run<k>_pdf.png`` per run and the σ²(φ̄) and n̄(φ̄) planes there.
+
+    Returns
+    -------
+    dict
+        ``{"file", "samples", "runs": [{"source", "n_frames", "measured": {phi_mean, phi_var,
+        s_mean, r_small, n_mean, n_particles}, "radii", "weights", "models": {family: summary
+        and comparison}, ["plot"]}], ["plots"]}``; lengths in the unit of the radii.
+    """
+    if weights is not None and radii is None:
+        raise InputError("--weights needs --radii")
+    runs, per_family = [], {}
+    measured_points = ([], [], [])
+    for r, (src, n_frames, (k0, k1), (p0, p1), r_small) in enumerate(_run_slices(pooled)):
+        where = f"{source}: run {r} ({src})"
+        phi = pooled.phi[k0:k1]
+        gaps = pooled.gaps[p0:p1]
+        if phi.size == 0 or gaps.size == 0:
+            raise InputError(f"{where} has {phi.size} phi and {gaps.size} gap samples; expected some of each")
+        if radii is None:
+            run_radii, counts = np.unique(pooled.phi_radii[k0:k1], return_counts=True)
+            run_radii, run_weights = run_radii[::-1], counts[::-1]  # largest first, as the paper's 43, 29
+        else:
+            run_radii, run_weights = radii, weights
+        try:
+            models = predict_families(gaps, r_small, run_radii, run_weights, samples=samples, seed=seed,
+                                      negative=negative, **options)
+        except InputError as exc:
+            hint = " (see --negative-gaps)" if "negative" in str(exc) else ""
+            raise InputError(f"{where}: {exc}{hint}") from None
+        first = next(iter(models.values()))
+        measured = {"phi_mean": float(phi.mean()), "phi_var": float(phi.var()),
+                    "s_mean": float(Empirical(gaps, negative=negative).mean), "r_small": float(r_small),
+                    "n_mean": float(pooled.neighbours[k0:k1].mean()), "n_particles": int(phi.size)}
+        for k, v in zip(("phi_mean", "phi_var", "n_mean"), measured_points):
+            v.append(measured[k])
+        row = {"source": src, "n_frames": n_frames, "measured": measured,
+               "radii": np.asarray(first.radii).tolist(), "weights": np.asarray(first.weights).tolist(),
+               "models": {}}
+        for key, res in models.items():
+            per_family.setdefault(key, []).append(res)
+            row["models"][key] = {**res.summary(), **compare(phi, res).to_dict()}
+        if plot_dir is not None:
+            row["plot"] = plot_pdf(phi, {GAP_FAMILIES[k].label: v for k, v in models.items()},
+                                   os.path.join(plot_dir, f"compare_run{r:04d}_pdf.png"), title=str(src))
+        runs.append(row)
+    out = {"file": source, "samples": samples, "runs": runs}
+    if plot_dir is not None:
+        s_bar = [row["measured"]["s_mean"] for row in runs]
+        grid = np.unique(np.concatenate([sweep_range(min(s_bar)), sweep_range(max(s_bar))]))
+        sweep_options = {k: v for k, v in options.items() if k in ("redistribute", "construction", "jobs")}
+        curves = {GAP_FAMILIES[name].label + " sweep": sweep(name, grid, runs[0]["radii"], runs[0]["weights"],
+                                                             samples=samples, seed=seed, **sweep_options)
+                  for name in sweep_families()}
+        points = {GAP_FAMILIES[k].label: v for k, v in per_family.items()}
+        out["plots"] = [
+            plot_variance_plane(os.path.join(plot_dir, "compare_variance.png"),
+                                measured=measured_points[:2], curves=curves, points=points),
+            plot_neighbours(os.path.join(plot_dir, "compare_neighbours.png"),
+                            measured=(measured_points[0], measured_points[2]), curves=curves, points=points),
+        ]
+    return out
+
+
+def _run_slices(pooled):
+    """(source, frames, particle slice, pair slice, r_S) of each run: consecutive frames of one file."""
+    runs = []
+    for f in pooled.frames:
+        key = f.source.get("file")
+        if runs and runs[-1][0] == key:
+            src, n, (k0, _), (p0, _), rs = runs[-1]
+            runs[-1] = (src, n + 1, (k0, f.particles[1]), (p0, f.pairs[1]), min(rs, f.r_small))
+        else:
+            runs.append((key, 1, tuple(f.particles), tuple(f.pairs), f.r_small))
+    return runs
 
 
 # ------------------------------------------------------------------------------ plots

@@ -33,8 +33,6 @@ PLAN_COPY = "campaign.toml"
 #: Seconds between two merges of campaign.h5 while points are running (the result files are
 #: the record; the merge is a convenience and rewrites the whole file).
 MERGE_EVERY_S = 30.0
-#: compare.predict_families' name of each campaign gap family.
-FAMILY_KEYS = {"empirical": "exp", "empirical-cut": "exp_cut", "exponential": "exponential", "delta": "delta"}
 
 
 @dataclass(frozen=True)
@@ -128,12 +126,11 @@ def run_point(campaign: Campaign, point: Point, *, ranks: int = 1) -> Outcome:
                              template_dir=campaign.template_dir)
         pooled = pool([measure(result.packing())])
         model = campaign.model
-        predictions = predict_families(
+        models = predict_families(
             pooled.gaps, pooled.r_small, radii=point.params.radii, weights=point.params.weights,
-            samples=model["samples"], seed=point.params.seed, negative="clip",
+            names=model["gaps"], samples=model["samples"], seed=point.params.seed, negative="clip",
             redistribute=model["redistribute"], construction=model["construction"],
         )
-        models = {family: predictions[FAMILY_KEYS[family]] for family in model["gaps"]}
         meta = {
             "key": point.key, "index": point.index, "replica": point.replica, "engine": point.engine,
             "seed": point.params.seed, "phi_target": point.params.phi, "mu": point.params.mu,

@@ -1,4 +1,7 @@
-"""The P(s) families of the granocentric model, declared once.
+"""The gap laws P(s) of the granocentric model, and the table of their families, declared once.
+
+The laws (`Delta`, `Exponential`, `Contact`, `Empirical`) draw edge-to-edge gaps s >= 0 in the
+length unit of the radii for :func:`granopack.granocentric.simulate`.
 
 Every place that names a gap law reads this table: ``granopack model --gaps NAME:...``, the
 campaign file's ``model.gaps``, the per-run predictions of ``compare`` and of a campaign
@@ -16,15 +19,260 @@ To add one: declare a :class:`GapFamily` with :func:`register` at the bottom of 
 """
 from __future__ import annotations
 
+import math
+import numbers
 from dataclasses import dataclass
 from typing import Callable
 
+import numpy as np
+
 from . import _checks
 from .errors import InputError
-from .granocentric import Contact, Delta, Empirical, Exponential, _Gaps
 
-__all__ = ["GAP_FAMILIES", "GapFamily", "from_spec", "measured_families", "register", "sweep_families"]
+__all__ = ["Contact", "Delta", "Empirical", "Exponential", "GAP_FAMILIES", "GapFamily", "family", "from_spec",
+           "measured_families", "predict_laws", "register", "sweep_families", "usage"]
 
+
+def _nonneg(name: str, value, *, allow_zero: bool = True) -> float:
+    return _checks.number(value, name, 0.0, math.inf, lo_open=not allow_zero)
+
+
+class _Gaps:
+    """Base of the gap distributions: ``sample(rng, size)`` gives s >= 0 in the radii's unit."""
+
+    __slots__ = ()
+    #: Short name for tables and plot legends.
+    label = "P(s)"
+
+    def sample(self, rng: np.random.Generator, size) -> np.ndarray:  # pragma: no cover - abstract
+        """Draw gaps.
+
+        Parameters
+        ----------
+        rng : numpy.random.Generator
+        size : int or tuple of int
+            Output shape.
+
+        Returns
+        -------
+        ndarray of float64, shape `size`
+            Gaps s >= 0, in the length unit of the radii.
+        """
+        raise NotImplementedError
+
+    @property
+    def mean(self) -> float:  # pragma: no cover - abstract
+        """Mean gap s̄ (length unit of the radii)."""
+        raise NotImplementedError
+
+    @property
+    def upper(self) -> float:
+        """Largest possible gap (``inf`` if unbounded)."""
+        return math.inf
+
+    def _pilot(self) -> np.ndarray:
+        """A few thousand gaps from a private stream, to choose the block size (not the result)."""
+        return self.sample(np.random.default_rng(0), 4096)
+
+
+class Delta(_Gaps):
+    """P^δ(s) = δ(s − value): every neighbour at the same gap.
+
+    Parameters
+    ----------
+    value : float
+        The gap, >= 0, in the length unit of the radii.
+    """
+
+    __slots__ = ("value",)
+    label = "P^δ"
+
+    def __init__(self, value: float):
+        self.value = _nonneg("Delta gap value", value)
+
+    def sample(self, rng, size):  # noqa: D102 - documented on the base
+        return np.full(size, self.value)
+
+    @property
+    def mean(self) -> float:  # noqa: D102
+        return self.value
+
+    @property
+    def upper(self) -> float:  # noqa: D102
+        return self.value
+
+    def _pilot(self):
+        return np.array([self.value])
+
+    def __repr__(self) -> str:
+        return f"Delta({self.value!r})"
+
+
+class Exponential(_Gaps):
+    """P^λ(s) = exp(−s/λ) / λ with λ = s̄ (mean and standard deviation both λ).
+
+    Parameters
+    ----------
+    mean : float
+        λ >= 0 in the length unit of the radii (0 is the δ(s) limit).
+    """
+
+    __slots__ = ("_mean",)
+    label = "P^λ"
+
+    def __init__(self, mean: float):
+        self._mean = _nonneg("Exponential mean", mean)
+
+    def sample(self, rng, size):  # noqa: D102
+        out = rng.standard_exponential(size)
+        out *= self._mean
+        return out
+
+    @property
+    def mean(self) -> float:  # noqa: D102
+        return self._mean
+
+    def __repr__(self) -> str:
+        return f"Exponential({self._mean!r})"
+
+
+class Contact(_Gaps):
+    """The original model's two-valued law: s = 0 (contact) with probability p_z, else s.
+
+    Parameters
+    ----------
+    p_z : float
+        Fraction of neighbours in contact, in [0, 1].
+    s : float
+        Gap of the non-contact neighbours, >= 0, in the length unit of the radii.
+    """
+
+    __slots__ = ("p_z", "s")
+    label = "contact"
+
+    def __init__(self, p_z: float, s: float):
+        p = _nonneg("Contact p_z", p_z)
+        if p > 1:
+            raise InputError(f"Contact p_z must be in [0, 1], got {p_z!r}")
+        self.p_z = p
+        self.s = _nonneg("Contact gap s", s)
+
+    def sample(self, rng, size):  # noqa: D102
+        return np.where(rng.random(size) < self.p_z, 0.0, self.s)
+
+    @property
+    def mean(self) -> float:  # noqa: D102
+        return (1.0 - self.p_z) * self.s
+
+    @property
+    def upper(self) -> float:  # noqa: D102
+        return self.s
+
+    def __repr__(self) -> str:
+        return f"Contact({self.p_z!r}, {self.s!r})"
+
+
+class Empirical(_Gaps):
+    """P^exp(s): resampling (with replacement) of measured gaps, e.g. pooled over frames.
+
+    Parameters
+    ----------
+    samples : (K,) array_like of float
+        Measured edge-to-edge gaps, >= 0, finite, in the length unit of the radii.
+    cut : float, optional
+        Keep only gaps ``s < cut`` (the paper's P^exp,cut with ``cut = r_S``).
+    negative : {"error", "clip", "drop"}
+        What to do with negative gaps (overlapping disks, measurement noise): refuse them
+        (default), set them to 0 (contacts), or leave them out.
+
+    Raises
+    ------
+    InputError
+        Empty samples (before or after the cut), non-finite gaps, negative gaps with
+        ``negative="error"``, a bad cut.
+    """
+
+    __slots__ = ("samples", "cut", "n_negative")
+
+    def __init__(self, samples, cut: float | None = None, *, negative: str = "error"):
+        try:
+            s = np.asarray(samples, dtype=float)
+        except (TypeError, ValueError):
+            raise InputError(f"Empirical gaps must be an array of numbers, got {type(samples).__name__}") from None
+        s = s.ravel()
+        if s.size == 0:
+            raise InputError("Empirical gaps: got an empty array, expected at least one gap")
+        bad = ~np.isfinite(s)
+        if bad.any():
+            raise InputError(f"Empirical gaps must be finite: {int(bad.sum())} of {s.size} are NaN or infinite")
+        negative = _checks.choice(negative, "negative", ("error", "clip", "drop"))
+        neg = s < 0
+        self.n_negative = int(neg.sum())
+        if self.n_negative:
+            if negative == "error":
+                raise InputError(
+                    f"Empirical gaps must be >= 0: {self.n_negative} of {s.size} are negative "
+                    f"(min {s.min():.6g}; overlapping disks?); clip or drop them deliberately")
+            s = np.maximum(s, 0.0) if negative == "clip" else s[~neg]
+            if s.size == 0:
+                raise InputError(f"Empirical gaps: all {neg.size} gaps are negative, none left after dropping")
+        if cut is not None:
+            cut = _nonneg("Empirical cut", cut, allow_zero=False)
+            kept = s[s < cut]
+            if kept.size == 0:
+                raise InputError(f"Empirical gaps: none of the {s.size} gaps is below the cut {cut:.6g}")
+            s = kept
+        s = np.array(s)  # own copy
+        s.setflags(write=False)
+        self.samples = s
+        self.cut = cut
+
+    @classmethod
+    def from_stats(cls, pooled, *, cut: bool = False, negative: str = "error") -> "Empirical":
+        """P^exp (or P^exp,cut) of an analysed packing.
+
+        Parameters
+        ----------
+        pooled : granopack.stats.PooledStats or FrameStats
+            Anything with ``gaps`` ((M,) float, length unit) and ``r_small`` (r_S) attributes,
+            e.g. ``granopack.stats.analyze(...)`` or ``read_analysis(path).pooled``.
+        cut : bool
+            Keep only s < r_S.
+        negative : {"error", "clip", "drop"}
+        """
+        try:
+            gaps, r_small = pooled.gaps, float(pooled.r_small)
+        except AttributeError:
+            raise InputError(f"Empirical.from_stats needs an object with gaps and r_small (PooledStats), "
+                             f"got {type(pooled).__name__}") from None
+        return cls(gaps, cut=r_small if cut else None, negative=negative)
+
+    @property
+    def label(self) -> str:  # noqa: D102
+        return "P^exp" if self.cut is None else "P^exp,cut"
+
+    def sample(self, rng, size):  # noqa: D102
+        return self.samples[rng.integers(0, self.samples.size, size)]
+
+    @property
+    def mean(self) -> float:  # noqa: D102
+        return float(self.samples.mean())
+
+    @property
+    def upper(self) -> float:  # noqa: D102
+        return float(self.samples.max())
+
+    def _pilot(self):
+        return self.samples if self.samples.size <= 65536 else self.samples[:: self.samples.size // 65536]
+
+    def __repr__(self) -> str:
+        cut = "" if self.cut is None else f", cut={self.cut!r}"
+        return f"Empirical(<{self.samples.size} gaps, mean {self.mean:.6g}>{cut})"
+
+
+
+# --------------------------------------------------------------------------------------------
+# the table
 
 @dataclass(frozen=True)
 class GapFamily:
@@ -135,7 +383,10 @@ def from_spec(spec: str, *, load: Callable[[str], tuple], negative: str = "error
             raise InputError(f"{key} {spec!r}: expected {_usage(fam)}", key=key)
     if not rest:
         raise InputError(f"{key} {spec!r}: expected {_usage(fam)}", key=key)
-    gaps, r_small = load(rest)
+    try:
+        gaps, r_small = load(rest)
+    except InputError as exc:
+        raise InputError(f"{key} {spec!r}: expected {_usage(fam)}; {exc}", key=key) from None
     try:
         return fam.from_measured(Empirical(gaps, negative=negative), float(r_small))
     except InputError as exc:

@@ -43,7 +43,10 @@ from typing import Callable, Sequence
 
 import numpy as np
 
+from . import _checks
+from ._constants import PAPER_RADII, PAPER_WEIGHTS
 from .errors import InputError
+from .families import Contact, Delta, Empirical, Exponential, _Gaps, family as _family, sweep_families
 
 __all__ = [
     "ANGLE_TOL",
@@ -58,7 +61,6 @@ __all__ = [
     "REDISTRIBUTIONS",
     "Sweep",
     "THETA_C",
-    "gaps_from_spec",
     "simulate",
     "sweep",
 ]
@@ -68,10 +70,6 @@ THETA_C = 2.0 * math.pi
 #: Absolute tolerance (radians) on ΣΘ ≤ Θ_c: a neighbour is accepted while the running sum is at
 #: most Θ_c + ANGLE_TOL. See the module docstring.
 ANGLE_TOL = 1e-9
-#: The paper's bidispersity (same values as `granopack.synthetic`): r_L = 43, r_S = 29 (mm),
-#: one large for two small.
-PAPER_RADII = (43.0, 29.0)
-PAPER_WEIGHTS = (1.0, 2.0)
 
 REDISTRIBUTIONS = ("paper", "exact", "none")
 CONSTRUCTIONS = ("half", "radical")
@@ -83,276 +81,6 @@ MAX_EXPECTED_NEIGHBOURS = 1000
 #: Samples per independent random stream (fewer for cells with very many neighbours); the
 #: output for a seed does not depend on `jobs`.
 _CHUNK = 16384
-
-
-# --------------------------------------------------------------------------------------------
-# gap distributions P(s)
-# --------------------------------------------------------------------------------------------
-
-def _nonneg(name: str, value, *, allow_zero: bool = True) -> float:
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise InputError(f"{name} must be a number, got {value!r}")
-    v = float(value)
-    if not math.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
-        raise InputError(f"{name} must be a finite number {'>= 0' if allow_zero else '> 0'}, got {value!r}")
-    return v
-
-
-class _Gaps:
-    """Base of the gap distributions: ``sample(rng, size)`` gives s >= 0 in the radii's unit."""
-
-    __slots__ = ()
-    #: Short name for tables and plot legends.
-    label = "P(s)"
-
-    def sample(self, rng: np.random.Generator, size) -> np.ndarray:  # pragma: no cover - abstract
-        """Draw gaps.
-
-        Parameters
-        ----------
-        rng : numpy.random.Generator
-        size : int or tuple of int
-            Output shape.
-
-        Returns
-        -------
-        ndarray of float64, shape `size`
-            Gaps s >= 0, in the length unit of the radii.
-        """
-        raise NotImplementedError
-
-    @property
-    def mean(self) -> float:  # pragma: no cover - abstract
-        """Mean gap s̄ (length unit of the radii)."""
-        raise NotImplementedError
-
-    @property
-    def upper(self) -> float:
-        """Largest possible gap (``inf`` if unbounded)."""
-        return math.inf
-
-    def _pilot(self) -> np.ndarray:
-        """A few thousand gaps from a private stream, to choose the block size (not the result)."""
-        return self.sample(np.random.default_rng(0), 4096)
-
-
-class Delta(_Gaps):
-    """P^δ(s) = δ(s − value): every neighbour at the same gap.
-
-    Parameters
-    ----------
-    value : float
-        The gap, >= 0, in the length unit of the radii.
-    """
-
-    __slots__ = ("value",)
-    label = "P^δ"
-
-    def __init__(self, value: float):
-        self.value = _nonneg("Delta gap value", value)
-
-    def sample(self, rng, size):  # noqa: D102 - documented on the base
-        return np.full(size, self.value)
-
-    @property
-    def mean(self) -> float:  # noqa: D102
-        return self.value
-
-    @property
-    def upper(self) -> float:  # noqa: D102
-        return self.value
-
-    def _pilot(self):
-        return np.array([self.value])
-
-    def __repr__(self) -> str:
-        return f"Delta({self.value!r})"
-
-
-class Exponential(_Gaps):
-    """P^λ(s) = exp(−s/λ) / λ with λ = s̄ (mean and standard deviation both λ).
-
-    Parameters
-    ----------
-    mean : float
-        λ >= 0 in the length unit of the radii (0 is the δ(s) limit).
-    """
-
-    __slots__ = ("_mean",)
-    label = "P^λ"
-
-    def __init__(self, mean: float):
-        self._mean = _nonneg("Exponential mean", mean)
-
-    def sample(self, rng, size):  # noqa: D102
-        out = rng.standard_exponential(size)
-        out *= self._mean
-        return out
-
-    @property
-    def mean(self) -> float:  # noqa: D102
-        return self._mean
-
-    def __repr__(self) -> str:
-        return f"Exponential({self._mean!r})"
-
-
-class Contact(_Gaps):
-    """The original model's two-valued law: s = 0 (contact) with probability p_z, else s.
-
-    Parameters
-    ----------
-    p_z : float
-        Fraction of neighbours in contact, in [0, 1].
-    s : float
-        Gap of the non-contact neighbours, >= 0, in the length unit of the radii.
-    """
-
-    __slots__ = ("p_z", "s")
-    label = "contact"
-
-    def __init__(self, p_z: float, s: float):
-        p = _nonneg("Contact p_z", p_z)
-        if p > 1:
-            raise InputError(f"Contact p_z must be in [0, 1], got {p_z!r}")
-        self.p_z = p
-        self.s = _nonneg("Contact gap s", s)
-
-    def sample(self, rng, size):  # noqa: D102
-        return np.where(rng.random(size) < self.p_z, 0.0, self.s)
-
-    @property
-    def mean(self) -> float:  # noqa: D102
-        return (1.0 - self.p_z) * self.s
-
-    @property
-    def upper(self) -> float:  # noqa: D102
-        return self.s
-
-    def __repr__(self) -> str:
-        return f"Contact({self.p_z!r}, {self.s!r})"
-
-
-class Empirical(_Gaps):
-    """P^exp(s): resampling (with replacement) of measured gaps, e.g. pooled over frames.
-
-    Parameters
-    ----------
-    samples : (K,) array_like of float
-        Measured edge-to-edge gaps, >= 0, finite, in the length unit of the radii.
-    cut : float, optional
-        Keep only gaps ``s < cut`` (the paper's P^exp,cut with ``cut = r_S``).
-    negative : {"error", "clip", "drop"}
-        What to do with negative gaps (overlapping disks, measurement noise): refuse them
-        (default), set them to 0 (contacts), or leave them out.
-
-    Raises
-    ------
-    InputError
-        Empty samples (before or after the cut), non-finite gaps, negative gaps with
-        ``negative="error"``, a bad cut.
-    """
-
-    __slots__ = ("samples", "cut", "n_negative")
-
-    def __init__(self, samples, cut: float | None = None, *, negative: str = "error"):
-        try:
-            s = np.asarray(samples, dtype=float)
-        except (TypeError, ValueError):
-            raise InputError(f"Empirical gaps must be an array of numbers, got {type(samples).__name__}") from None
-        s = s.ravel()
-        if s.size == 0:
-            raise InputError("Empirical gaps: got an empty array, expected at least one gap")
-        bad = ~np.isfinite(s)
-        if bad.any():
-            raise InputError(f"Empirical gaps must be finite: {int(bad.sum())} of {s.size} are NaN or infinite")
-        negative = _choice("negative", negative, ("error", "clip", "drop"))
-        neg = s < 0
-        self.n_negative = int(neg.sum())
-        if self.n_negative:
-            if negative == "error":
-                raise InputError(
-                    f"Empirical gaps must be >= 0: {self.n_negative} of {s.size} are negative "
-                    f"(min {s.min():.6g}; overlapping disks?); clip or drop them deliberately")
-            s = np.maximum(s, 0.0) if negative == "clip" else s[~neg]
-            if s.size == 0:
-                raise InputError(f"Empirical gaps: all {neg.size} gaps are negative, none left after dropping")
-        if cut is not None:
-            cut = _nonneg("Empirical cut", cut, allow_zero=False)
-            kept = s[s < cut]
-            if kept.size == 0:
-                raise InputError(f"Empirical gaps: none of the {s.size} gaps is below the cut {cut:.6g}")
-            s = kept
-        s = np.array(s)  # own copy
-        s.setflags(write=False)
-        self.samples = s
-        self.cut = cut
-
-    @classmethod
-    def from_stats(cls, pooled, *, cut: bool = False, negative: str = "error") -> "Empirical":
-        """P^exp (or P^exp,cut) of an analysed packing.
-
-        Parameters
-        ----------
-        pooled : granopack.stats.PooledStats or FrameStats
-            Anything with ``gaps`` ((M,) float, length unit) and ``r_small`` (r_S) attributes,
-            e.g. ``granopack.stats.analyze(...)`` or ``read_analysis(path).pooled``.
-        cut : bool
-            Keep only s < r_S.
-        negative : {"error", "clip", "drop"}
-        """
-        try:
-            gaps, r_small = pooled.gaps, float(pooled.r_small)
-        except AttributeError:
-            raise InputError(f"Empirical.from_stats needs an object with gaps and r_small (PooledStats), "
-                             f"got {type(pooled).__name__}") from None
-        return cls(gaps, cut=r_small if cut else None, negative=negative)
-
-    @property
-    def label(self) -> str:  # noqa: D102
-        return "P^exp" if self.cut is None else "P^exp,cut"
-
-    def sample(self, rng, size):  # noqa: D102
-        return self.samples[rng.integers(0, self.samples.size, size)]
-
-    @property
-    def mean(self) -> float:  # noqa: D102
-        return float(self.samples.mean())
-
-    @property
-    def upper(self) -> float:  # noqa: D102
-        return float(self.samples.max())
-
-    def _pilot(self):
-        return self.samples if self.samples.size <= 65536 else self.samples[:: self.samples.size // 65536]
-
-    def __repr__(self) -> str:
-        cut = "" if self.cut is None else f", cut={self.cut!r}"
-        return f"Empirical(<{self.samples.size} gaps, mean {self.mean:.6g}>{cut})"
-
-
-def gaps_from_spec(family: str, *params: float) -> _Gaps:
-    """A gap distribution from a family name and its parameters.
-
-    Parameters
-    ----------
-    family : {"delta", "exponential", "contact"}
-        ``delta`` (s), ``exponential`` (mean), ``contact`` (p_z, s). Empirical gaps need data:
-        build `Empirical` directly.
-    *params : float
-
-    Returns
-    -------
-    Delta, Exponential or Contact
-    """
-    makers = {"delta": (Delta, 1), "exponential": (Exponential, 1), "contact": (Contact, 2)}
-    if family not in makers:
-        raise InputError(f"{family!r} is not a valid gap family. Please choose one of "
-                         + ", ".join(repr(k) for k in makers))
-    cls, k = makers[family]
-    if len(params) != k:
-        raise InputError(f"gap family {family!r} takes {k} parameter(s), got {len(params)}")
-    return cls(*params)
 
 
 # --------------------------------------------------------------------------------------------
@@ -561,13 +289,6 @@ def _size_distribution(radii, weights) -> tuple[np.ndarray, np.ndarray]:
     return r, w / w.sum()
 
 
-def _choice(name: str, value, choices: Sequence[str]) -> str:
-    if value not in choices:
-        raise InputError(f"{name}={value!r} is not a valid option. Please choose one of "
-                         + ", ".join(repr(c) for c in choices))
-    return value
-
-
 def _check_gaps(gaps) -> _Gaps:
     if not isinstance(gaps, _Gaps):
         if callable(getattr(gaps, "sample", None)) and hasattr(gaps, "mean"):
@@ -577,18 +298,10 @@ def _check_gaps(gaps) -> _Gaps:
     return gaps
 
 
-def _count(name: str, value, lo: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < lo:
-        raise InputError(f"{name} must be an integer >= {lo}, got {value!r}")
-    return int(value)
-
-
 def _check_seed(seed):
     if seed is None or isinstance(seed, np.random.SeedSequence):
         return seed
-    if isinstance(seed, bool) or not isinstance(seed, numbers.Integral) or seed < 0:
-        raise InputError(f"seed must be None or an integer >= 0, got {seed!r}")
-    return int(seed)
+    return _checks.integer(seed, "seed", 0)
 
 
 # --------------------------------------------------------------------------------------------
@@ -797,11 +510,11 @@ def simulate(
     """
     gaps = _check_gaps(gaps)
     r, w = _size_distribution(radii, weights)
-    samples = _count("samples", samples, 1)
+    samples = _checks.integer(samples, "samples", 1)
     seed = _check_seed(seed)
-    redistribute = _choice("redistribute", redistribute, REDISTRIBUTIONS)
-    construction = _choice("construction", construction, CONSTRUCTIONS)
-    jobs = _count("jobs", jobs, 1)
+    redistribute = _checks.choice(redistribute, "redistribute", REDISTRIBUTIONS)
+    construction = _checks.choice(construction, "construction", CONSTRUCTIONS)
+    jobs = _checks.integer(jobs, "jobs", 1)
     expected = _expected_neighbours(r, w, gaps)
     if not expected <= MAX_EXPECTED_NEIGHBOURS:
         mean = getattr(gaps, "mean", None)
@@ -809,7 +522,7 @@ def simulate(
             f"the gaps are too large for the radii: a cell would need about {expected:.3g} neighbours (at most "
             f"{MAX_EXPECTED_NEIGHBOURS}); mean gap {mean if mean is None else format(float(mean), 'g')}, radii "
             f"{', '.join(format(float(x), 'g') for x in r)}")
-    block = _block_size(expected) if block is None else _count("block", block, 1)
+    block = _block_size(expected) if block is None else _checks.integer(block, "block", 1)
     rows = _chunk_rows(expected)
     cdf = np.cumsum(w)[:-1]
     sizes = [rows] * (samples // rows) + ([samples % rows] if samples % rows else [])
@@ -849,8 +562,9 @@ def sweep(
 
     Parameters
     ----------
-    family : {"delta", "exponential"} or callable
-        ``"delta"``: Delta(s̄); ``"exponential"``: Exponential(s̄); or a function s̄ -> gaps.
+    family : str or callable
+        A sweepable family of :data:`granopack.families.GAP_FAMILIES` (``"delta"``: Delta(s̄);
+        ``"exponential"``: Exponential(s̄)), or a function s̄ -> gaps.
     s_means : (K,) array_like of float
         Mean gaps, >= 0, in the length unit of the radii.
     radii, weights, samples, seed, redistribute, construction, block, jobs
@@ -862,11 +576,8 @@ def sweep(
     """
     if callable(family):
         make, name = family, getattr(family, "__name__", "custom")
-    elif family in ("delta", "exponential"):
-        make, name = {"delta": Delta, "exponential": Exponential}[family], family
     else:
-        raise InputError(f"{family!r} is not a valid sweep family. Please choose one of 'delta', "
-                         f"'exponential' (or pass a function s_mean -> gaps)")
+        make, name = _family(family, "sweep family", among=sweep_families()).make, family
     try:
         s = np.asarray(s_means, dtype=float).ravel()
     except (TypeError, ValueError):

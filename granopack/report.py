@@ -11,7 +11,9 @@ from pathlib import Path
 import numpy as np
 
 from . import _figures
+from ._constants import PAPER_INTERCEPT
 from .errors import InputError
+from .families import GAP_FAMILIES
 
 #: Report figure files, written into the campaign folder.
 FIGURES = ("variance_plane.png", "model_plane.png", "p_phi.png", "p_s.png", "gap_moments.png")
@@ -180,9 +182,8 @@ def _describe(point) -> str:
 
 def _family_label(family: str) -> str:
     """The paper's symbol, with the campaign's name of the family."""
-    symbol = {"empirical": "P^exp(s)", "empirical-cut": "P^exp,cut(s)", "exponential": "P^λ(s)",
-              "delta": "P^δ(s)"}.get(family)
-    return f"{symbol} {family}" if symbol else family
+    known = GAP_FAMILIES.get(family)
+    return f"{known.label} {family}" if known else family
 
 
 def _variance_figure(runs, fit: LineFit | None, path) -> str:
@@ -224,7 +225,7 @@ def _write_markdown(path: Path, summary: dict, fit: LineFit | None, families: li
             "## σ²(φ̄) and its linear fit", "",
             f"σ² = {fit.slope:.4g} (± {fit.slope_err:.2g}) · φ̄ + {fit.offset:.4g} (± {fit.offset_err:.2g});",
             f"φ(σ² = 0) = **{fit.intercept:.4f} ± {fit.intercept_err:.4f}** "
-            "(Puckett, Lechenault & Daniels 2011: 0.842 ± 0.002).", "",
+            f"(Puckett, Lechenault & Daniels 2011: {PAPER_INTERCEPT[0]} ± {PAPER_INTERCEPT[1]}).", "",
         ]
     if summary["by_mu"]:
         lines += ["Fitted for each friction alone:", "", "| μ | points | φ(σ² = 0) | slope |", "|---|---|---|---|"]

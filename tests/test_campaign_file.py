@@ -104,7 +104,7 @@ def test_bad_values_name_the_key_and_what_was_expected(tmp_path, edit, message):
 @pytest.mark.parametrize(
     "extra, message",
     [
-        ('[model]\ngaps = ["empirical", "gaussian"]', r"model.gaps\[1\] must be one of empirical, empirical-cut"),
+        ('[model]\ngaps = ["empirical", "gaussian"]', r"model.gaps\[1\] 'gaussian' is not a valid option. Please choose one of empirical, empirical-cut"),
         ("[model]\nsamples = 5", r"model.samples must be an integer in \[100, 100000000\]"),
         ('[model]\nredistribute = "some"', r"model.redistribute must be one of paper, exact, none"),
         ("[analysis]\nphi_bins = 1", r"analysis.phi_bins must be an integer in \[5, 1000\]"),

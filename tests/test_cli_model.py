@@ -74,13 +74,13 @@ def test_single_plot(capsys, tmp_path):
 
 
 @pytest.mark.parametrize("argv, match", [
-    (["--gaps", "gamma:3"], r"--gaps 'gamma:3': unknown gap family 'gamma'; expected delta:S"),
-    (["--gaps", "delta:-1"], r"--gaps 'delta:-1': Delta gap value must be a finite number >= 0, got -1.0"),
-    (["--gaps", "delta:x"], r"--gaps 'delta:x': parameters must be numbers"),
-    (["--gaps", "delta"], r"takes 1 parameter\(s\), got 0"),
+    (["--gaps", "gamma:3"], r"--gaps 'gamma:3': gap family 'gamma' is not a valid option. Please choose one of empirical, empirical-cut, exponential, delta, contact$"),
+    (["--gaps", "delta:-1"], r"--gaps 'delta:-1': Delta gap value must be >= 0, got -1.0"),
+    (["--gaps", "delta:x"], r"--gaps 'delta:x': expected delta:S or delta:FILE.h5; .*x"),
+    (["--gaps", "delta"], r"--gaps 'delta': expected delta:S or delta:FILE.h5$"),
     (["--gaps", "contact:2:8"], r"Contact p_z must be in \[0, 1\], got 2.0"),
-    (["--gaps", "exponential:-3"], r"Exponential mean must be a finite number >= 0"),
-    (["--gaps", "empirical:"], r"expected empirical:FILE.h5 or empirical:FILE.h5:cut"),
+    (["--gaps", "exponential:-3"], r"Exponential mean must be >= 0, got -3.0"),
+    (["--gaps", "empirical:"], r"--gaps 'empirical:': expected empirical:FILE.h5$"),
     (["--gaps", "delta:1", "--radii", "43,29", "--weights", "1,0"], r"weights must be finite and > 0, got \[1.0, 0.0\]"),
     (["--gaps", "delta:1", "--radii", "43,29", "--weights", "1"], r"got 2 radii but 1 weights"),
     (["--gaps", "delta:1", "--radii", "43,-29"], r"radii must be finite and > 0"),

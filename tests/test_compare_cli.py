@@ -133,7 +133,7 @@ def test_compare_a_lattice_against_the_closed_forms(capsys, hex_file):
     assert run["measured"]["phi_mean"] == pytest.approx(measured, rel=1e-12)
     assert run["measured"]["s_mean"] == pytest.approx(0.3, rel=1e-12) and run["measured"]["r_small"] == 1.0
     n, phi = mono_phi(1.0, 0.3)
-    for key in ("exp", "exp_cut", "delta"):  # all three are δ(s − 0.3) here
+    for key in ("empirical", "empirical-cut", "delta"):  # all three are δ(s − 0.3) here
         m = run["models"][key]
         assert m["n_mean"] == n and m["phi_mean"] == pytest.approx(phi, rel=1e-12)
         assert m["d_phi_mean"] == pytest.approx(phi - measured, rel=1e-9)
@@ -154,7 +154,7 @@ def test_compare_runs_use_their_own_radii(capsys, random_file, tmp_path):
     assert run0["radii"] == values[::-1].tolist()
     assert run0["weights"] == pytest.approx((counts[::-1] / counts.sum()).tolist())
     for run in out["runs"]:
-        assert set(run["models"]) == {"exp", "exp_cut", "exponential", "delta"}
+        assert set(run["models"]) == {"empirical", "empirical-cut", "exponential", "delta"}
         for m in run["models"].values():
             assert {"phi_mean", "phi_var", "n_mean", "d_phi_mean", "d_phi_var", "ks", "wasserstein"} <= set(m)
         # δ gaps are the narrowest law

@@ -2,8 +2,9 @@
 import numpy as np
 import pytest
 
+from granopack.families import GAP_FAMILIES, measured_families
 from granopack.compare import (
-    FAMILIES, compare, plot_neighbours, plot_pdf, plot_variance_plane, predict_families, sweep_range,
+    compare, plot_neighbours, plot_pdf, plot_variance_plane, predict_families, sweep_range,
 )
 from granopack.errors import InputError
 from granopack.granocentric import Delta, Empirical, Exponential, simulate, sweep
@@ -36,24 +37,24 @@ def test_model_against_itself_and_against_another_law():
 def test_predict_families_uses_the_measured_mean_and_cut():
     gaps = np.random.default_rng(3).gamma(0.8, 10.0, size=5000)
     res = predict_families(gaps, r_small=29.0, samples=4000, seed=0)
-    assert list(res) == list(FAMILIES)
+    assert list(res) == list(measured_families()) == ["empirical", "empirical-cut", "exponential", "delta"]
     assert res["exponential"].gaps.mean == pytest.approx(gaps.mean())
     assert res["delta"].gaps.mean == pytest.approx(gaps.mean())
-    assert res["exp_cut"].gaps.upper < 29.0 and res["exp"].gaps.upper == gaps.max()
-    assert isinstance(res["exp"].gaps, Empirical)
+    assert res["empirical-cut"].gaps.upper < 29.0 and res["empirical"].gaps.upper == gaps.max()
+    assert isinstance(res["empirical"].gaps, Empirical)
     # the cut removes the large gaps: denser cells
-    assert res["exp_cut"].phi_mean > res["exp"].phi_mean
+    assert res["empirical-cut"].phi_mean > res["empirical"].phi_mean
     assert res["delta"].phi_var < res["exponential"].phi_var
 
 
 def test_plots_are_pngs(tmp_path):
     meas = simulate(Exponential(8.0), samples=3000, seed=1)
     fam = predict_families(np.random.default_rng(0).exponential(8.0, 2000), 29.0, samples=2000)
-    p1 = plot_pdf(meas.phi, {FAMILIES[k]: v for k, v in fam.items()}, tmp_path / "a" / "pdf.png", title="t")
+    p1 = plot_pdf(meas.phi, {GAP_FAMILIES[k].label: v for k, v in fam.items()}, tmp_path / "a" / "pdf.png", title="t")
     sw = sweep("delta", sweep_range(8.0, steps=4), samples=1000)
     p2 = plot_variance_plane(tmp_path / "var.png", measured=([0.74, 0.75], [0.004, 0.0038]),
-                             curves={"P^δ(s)": sw}, points={FAMILIES[k]: [v] for k, v in fam.items()})
-    p3 = plot_neighbours(tmp_path / "n.png", curves={"P^δ(s)": sw}, points={"exp": fam["exp"]})
+                             curves={"P^δ(s)": sw}, points={GAP_FAMILIES[k].label: [v] for k, v in fam.items()})
+    p3 = plot_neighbours(tmp_path / "n.png", curves={"P^δ(s)": sw}, points={"empirical": fam["empirical"]})
     for p in (p1, p2, p3):
         with open(p, "rb") as fh:
             assert fh.read(8) == b"\x89PNG\r\n\x1a\n"

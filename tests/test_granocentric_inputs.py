@@ -6,27 +6,29 @@ import pytest
 
 from granopack.errors import InputError
 from granopack.granocentric import (
-    Contact, Delta, Empirical, Exponential, gaps_from_spec, simulate, sweep,
+    Contact, Delta, Empirical, Exponential, simulate, sweep,
 )
+from granopack.families import from_spec
 
 
 @pytest.mark.parametrize("make, match", [
-    (lambda: Delta(-1.0), r"Delta gap value must be a finite number >= 0, got -1.0"),
-    (lambda: Delta(math.nan), r"Delta gap value must be a finite number >= 0, got nan"),
+    (lambda: Delta(-1.0), r"Delta gap value must be >= 0, got -1.0"),
+    (lambda: Delta(math.nan), r"Delta gap value must be finite, got nan"),
     (lambda: Delta("3"), r"Delta gap value must be a number, got '3'"),
-    (lambda: Exponential(-0.5), r"Exponential mean must be a finite number >= 0, got -0.5"),
-    (lambda: Exponential(math.inf), r"Exponential mean must be a finite number >= 0"),
+    (lambda: Exponential(-0.5), r"Exponential mean must be >= 0, got -0.5"),
+    (lambda: Exponential(math.inf), r"Exponential mean must be finite"),
     (lambda: Contact(1.5, 2.0), r"Contact p_z must be in \[0, 1\], got 1.5"),
-    (lambda: Contact(-0.1, 2.0), r"Contact p_z must be a finite number >= 0"),
-    (lambda: Contact(0.4, -2.0), r"Contact gap s must be a finite number >= 0, got -2.0"),
+    (lambda: Contact(-0.1, 2.0), r"Contact p_z must be >= 0, got -0.1"),
+    (lambda: Contact(0.4, -2.0), r"Contact gap s must be >= 0, got -2.0"),
     (lambda: Empirical([]), r"empty array"),
     (lambda: Empirical([1.0, -0.2, 3.0]), r"must be >= 0: 1 of 3 are negative \(min -0.2"),
     (lambda: Empirical([1.0, np.nan]), r"must be finite: 1 of 2 are NaN"),
     (lambda: Empirical([30.0, 40.0], cut=29.0), r"none of the 2 gaps is below the cut 29"),
-    (lambda: Empirical([1.0], cut=0.0), r"Empirical cut must be a finite number > 0, got 0.0"),
+    (lambda: Empirical([1.0], cut=0.0), r"Empirical cut must be > 0, got 0.0"),
     (lambda: Empirical(["a"]), r"Empirical gaps must be an array of numbers"),
-    (lambda: gaps_from_spec("gamma", 1.0), r"'gamma' is not a valid gap family. Please choose one of 'delta'"),
-    (lambda: gaps_from_spec("contact", 1.0), r"gap family 'contact' takes 2 parameter\(s\), got 1"),
+    (lambda: from_spec("gamma:1", load=None), r"gap family 'gamma' is not a valid option. Please choose one of empirical, "),
+    (lambda: from_spec("contact:1", load=None), r"--gaps 'contact:1': expected contact:PZ:S$"),
+    (lambda: from_spec("delta:1:2", load=None), r"--gaps 'delta:1:2': expected delta:S or delta:FILE.h5"),
 ])
 def test_bad_gap_laws(make, match):
     with pytest.raises(InputError, match=match):
@@ -39,13 +41,13 @@ def test_bad_gap_laws(make, match):
     (dict(radii=[43, 29], weights=[1]), r"got 2 radii but 1 weights; expected one weight per radius"),
     (dict(radii=[43, 0]), r"radii must be finite and > 0, got \[43.0, 0.0\]"),
     (dict(radii=[]), r"radii: got an empty list"),
-    (dict(samples=0), r"samples must be an integer >= 1, got 0"),
-    (dict(samples=2.5), r"samples must be an integer >= 1, got 2.5"),
-    (dict(seed=-1), r"seed must be None or an integer >= 0, got -1"),
-    (dict(redistribute="eq3"), r"redistribute='eq3' is not a valid option. Please choose one of 'paper', 'exact', 'none'"),
-    (dict(construction="voronoi"), r"construction='voronoi' is not a valid option. Please choose one of 'half', 'radical'"),
-    (dict(block=0), r"block must be an integer >= 1, got 0"),
-    (dict(jobs=0), r"jobs must be an integer >= 1, got 0"),
+    (dict(samples=0), r"samples must be >= 1, got 0"),
+    (dict(samples=2.5), r"samples must be an integer, got 2.5"),
+    (dict(seed=-1), r"seed must be >= 0, got -1"),
+    (dict(redistribute="eq3"), r"redistribute 'eq3' is not a valid option. Please choose one of paper, exact, none"),
+    (dict(construction="voronoi"), r"construction 'voronoi' is not a valid option. Please choose one of half, radical"),
+    (dict(block=0), r"block must be >= 1, got 0"),
+    (dict(jobs=0), r"jobs must be >= 1, got 0"),
 ])
 def test_bad_simulation_parameters(kwargs, match):
     with pytest.raises(InputError, match=match):
@@ -66,11 +68,11 @@ def test_too_disperse_radii_are_refused_not_returned_as_nonsense():
 
 
 def test_bad_sweeps():
-    with pytest.raises(InputError, match=r"'gamma' is not a valid sweep family"):
+    with pytest.raises(InputError, match=r"sweep family 'gamma' is not a valid option. Please choose one of exponential, delta"):
         sweep("gamma", [1.0])
     with pytest.raises(InputError, match=r"s_means: got an empty list"):
         sweep("delta", [])
-    with pytest.raises(InputError, match=r"Delta gap value must be a finite number >= 0, got -1.0"):
+    with pytest.raises(InputError, match=r"Delta gap value must be >= 0, got -1.0"):
         sweep("delta", [1.0, -1.0], samples=10)
 
 
@@ -81,5 +83,5 @@ def test_negative_empirical_gaps_clip_or_drop_on_request():
     assert d.samples.tolist() == [2.0, 3.0] and d.mean == 2.5
     with pytest.raises(InputError, match=r"all 2 gaps are negative"):
         Empirical([-1.0, -2.0], negative="drop")
-    with pytest.raises(InputError, match=r"negative='zero' is not a valid option. Please choose one of 'error', 'clip', 'drop'"):
+    with pytest.raises(InputError, match=r"negative 'zero' is not a valid option. Please choose one of error, clip, drop"):
         Empirical([1.0], negative="zero")

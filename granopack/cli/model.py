@@ -11,14 +11,12 @@ import os
 import sys
 
 from ..errors import InputError
-from ..granocentric import (
-    CONSTRUCTIONS, REDISTRIBUTIONS, Empirical, gaps_from_spec, simulate, sweep,
-)
+from ..families import GAP_FAMILIES, from_spec, sweep_families, usage
+from ..granocentric import CONSTRUCTIONS, REDISTRIBUTIONS, simulate, sweep
 from ._common import add_json_flag, number, print_json, print_table
 
-GAPS_HELP = ("gap law P(s), in the length unit of the radii: delta:S | exponential:S (mean S) | "
-             "contact:PZ:S (s=0 with probability PZ, else S) | empirical:FILE.h5[:cut] (pooled gaps "
-             "of a `granopack analyze` file; :cut keeps s < r_S)")
+GAPS_HELP = ("gap law P(s), lengths in the unit of the radii; FILE.h5 is a `granopack analyze -o` file: "
+             + usage().replace("%", "%%"))
 
 
 def _floats(text: str) -> tuple[float, ...]:
@@ -40,8 +38,8 @@ def add_parser(sub) -> None:
     )
     what = p.add_mutually_exclusive_group(required=True)
     what.add_argument("--gaps", metavar="SPEC", help=GAPS_HELP)
-    what.add_argument("--sweep", choices=("delta", "exponential"),
-                      help="sweep the mean gap of a delta or exponential P(s) (needs --from, --to, --steps)")
+    what.add_argument("--sweep", choices=sweep_families(),
+                      help="sweep the mean gap of a P(s) family (needs --from, --to, --steps)")
     p.add_argument("--from", dest="s_from", type=number(float, 0.0), metavar="S0", help="first mean gap of --sweep")
     p.add_argument("--to", dest="s_to", type=number(float, 0.0), metavar="S1", help="last mean gap of --sweep")
     p.add_argument("--steps", type=number(int, 1, 10_000), metavar="K", help="number of mean gaps of --sweep")
@@ -73,33 +71,10 @@ def _model_options(p, *, samples: str) -> None:
 
 
 def parse_gaps(spec: str, negative: str = "error"):
-    """A gap distribution from a ``--gaps`` spec (see `GAPS_HELP`); `negative` as `Empirical`'s."""
-    family, _, rest = spec.partition(":")
-    if family == "empirical":
-        path, cut = rest, False
-        if path.endswith(":cut"):
-            path, cut = path[: -len(":cut")], True
-        if not path:
-            raise InputError(f"--gaps {spec!r}: expected empirical:FILE.h5 or empirical:FILE.h5:cut")
-        from ..store import read_gaps  # model -> store is downstream of the model itself
+    """A gap distribution from a ``--gaps`` spec (see :func:`granopack.families.from_spec`)."""
+    from ..store import read_gaps  # the model stage never reads files; the CLI hands it the reader
 
-        gaps, r_small = read_gaps(path)
-        try:
-            return Empirical(gaps, cut=r_small if cut else None, negative=negative)
-        except InputError as exc:
-            hint = " (see --negative-gaps)" if "negative" in str(exc) else ""
-            raise InputError(f"{path}: {exc}{hint}") from None
-    valid = "delta:S, exponential:S, contact:PZ:S or empirical:FILE.h5[:cut]"
-    if family not in ("delta", "exponential", "contact"):
-        raise InputError(f"--gaps {spec!r}: unknown gap family {family!r}; expected {valid}")
-    try:
-        params = [float(t) for t in rest.split(":")] if rest else []
-    except ValueError:
-        raise InputError(f"--gaps {spec!r}: parameters must be numbers; expected {valid}") from None
-    try:
-        return gaps_from_spec(family, *params)
-    except InputError as exc:
-        raise InputError(f"--gaps {spec!r}: {exc}") from None
+    return from_spec(spec, load=read_gaps, negative=negative)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -152,7 +127,7 @@ def _sweep(args, radii, weights, common) -> int:
     if args.plot:
         from ..compare import plot_neighbours, plot_variance_plane
 
-        label = {"delta": "P^δ(s)", "exponential": "P^λ(s)"}[args.sweep]
+        label = GAP_FAMILIES[args.sweep].label
         out["plots"] = [
             plot_variance_plane(os.path.join(args.plot, f"sweep_{args.sweep}_variance.png"), curves={label: sw}),
             plot_neighbours(os.path.join(args.plot, f"sweep_{args.sweep}_neighbours.png"), curves={label: sw}),
@@ -190,95 +165,24 @@ def _add_compare(sub) -> None:
     p.set_defaults(run=run_compare)
 
 
-def _run_slices(pooled):
-    """(source, frames, particle slice, pair slice, r_S) of each run: consecutive frames of one file."""
-    runs = []
-    for f in pooled.frames:
-        key = f.source.get("file")
-        if runs and runs[-1][0] == key:
-            src, n, (k0, _), (p0, _), rs = runs[-1]
-            runs[-1] = (src, n + 1, (k0, f.particles[1]), (p0, f.pairs[1]), min(rs, f.r_small))
-        else:
-            runs.append((key, 1, tuple(f.particles), tuple(f.pairs), f.r_small))
-    return runs
-
-
 def run_compare(args: argparse.Namespace) -> int:
-    import numpy as np
-
-    from ..compare import (
-        FAMILIES, compare, plot_neighbours, plot_pdf, plot_variance_plane, predict_families, sweep_range,
-    )
+    from ..compare import compare_runs
     from ..store import read_analysis
 
-    if args.weights is not None and args.radii is None:
-        raise InputError("--weights needs --radii")
-    analysis = read_analysis(args.results)
-    pooled = analysis.pooled
-    options = dict(samples=args.samples, seed=args.seed, redistribute=args.redistribute,
-                   construction=args.construction, jobs=args.jobs, negative=args.negative_gaps)
-    runs, per_family = [], {k: [] for k in FAMILIES}
-    measured_points = ([], [], [])
-    for r, (src, n_frames, (k0, k1), (p0, p1), r_small) in enumerate(_run_slices(pooled)):
-        where = f"{args.results}: run {r} ({src})"
-        phi = pooled.phi[k0:k1]
-        gaps = pooled.gaps[p0:p1]
-        if phi.size == 0 or gaps.size == 0:
-            raise InputError(f"{where} has {phi.size} phi and {gaps.size} gap samples; expected some of each")
-        if args.radii is None:
-            radii, counts = np.unique(pooled.phi_radii[k0:k1], return_counts=True)
-            radii, weights = radii[::-1], counts[::-1]  # largest first, as the paper's 43, 29
-        else:
-            radii, weights = args.radii, args.weights
-        try:
-            models = predict_families(gaps, r_small, radii, weights, **options)
-        except InputError as exc:
-            hint = " (see --negative-gaps)" if "negative" in str(exc) else ""
-            raise InputError(f"{where}: {exc}{hint}") from None
-        measured = {"phi_mean": float(phi.mean()), "phi_var": float(phi.var()),
-                    "s_mean": float(models["exp"].gaps.mean), "r_small": float(r_small),
-                    "n_mean": float(pooled.neighbours[k0:k1].mean()), "n_particles": int(phi.size)}
-        measured_points[0].append(measured["phi_mean"])
-        measured_points[1].append(measured["phi_var"])
-        measured_points[2].append(measured["n_mean"])
-        row = {"source": src, "n_frames": n_frames, "measured": measured,
-               "radii": np.asarray(models["exp"].radii).tolist(),
-               "weights": np.asarray(models["exp"].weights).tolist(), "models": {}}
-        for key, res in models.items():
-            per_family[key].append(res)
-            row["models"][key] = {**res.summary(), **compare(phi, res).to_dict()}
-        if args.plot:
-            row["plot"] = plot_pdf(phi, {FAMILIES[k]: v for k, v in models.items()},
-                                   os.path.join(args.plot, f"compare_run{r:04d}_pdf.png"), title=str(src))
-        runs.append(row)
-    out = {"file": args.results, "samples": args.samples, "runs": runs}
-    if args.plot:
-        from ..granocentric import sweep
-
-        s_bar = [row["measured"]["s_mean"] for row in runs]
-        curves = {}
-        for family, label in (("delta", FAMILIES["delta"]), ("exponential", FAMILIES["exponential"])):
-            grid = np.unique(np.concatenate([sweep_range(min(s_bar)), sweep_range(max(s_bar))]))
-            curves[label + " sweep"] = sweep(family, grid, runs[0]["radii"], runs[0]["weights"],
-                                             samples=args.samples, seed=args.seed, redistribute=args.redistribute,
-                                             construction=args.construction, jobs=args.jobs)
-        points = {FAMILIES[k]: v for k, v in per_family.items()}
-        out["plots"] = [
-            plot_variance_plane(os.path.join(args.plot, "compare_variance.png"),
-                                measured=measured_points[:2], curves=curves, points=points),
-            plot_neighbours(os.path.join(args.plot, "compare_neighbours.png"),
-                            measured=(measured_points[0], measured_points[2]), curves=curves, points=points),
-        ]
+    out = compare_runs(read_analysis(args.results).pooled, args.results, radii=args.radii, weights=args.weights,
+                       samples=args.samples, seed=args.seed, negative=args.negative_gaps,
+                       redistribute=args.redistribute, construction=args.construction, jobs=args.jobs,
+                       plot_dir=args.plot)
     if args.json:
         print_json(out)
         return 0
-    for r, row in enumerate(runs):
+    for r, row in enumerate(out["runs"]):
         m = row["measured"]
         print(f"run {r}: {row['source']} ({row['n_frames']} frames, {m['n_particles']} cells): measured "
               f"phi_mean {m['phi_mean']:.6f}, phi_var {m['phi_var']:.6g}, s_mean {m['s_mean']:.6g}")
         print(f"  {'P(s)':<13} {'phi_mean':>9} {'d_mean':>9} {'phi_var':>10} {'d_var':>10} {'KS':>7} {'W1':>9}")
         for key, v in row["models"].items():
-            print(f"  {FAMILIES[key]:<13} {v['phi_mean']:9.6f} {v['d_phi_mean']:+9.5f} {v['phi_var']:10.5g} "
+            print(f"  {GAP_FAMILIES[key].label:<13} {v['phi_mean']:9.6f} {v['d_phi_mean']:+9.5f} {v['phi_var']:10.5g} "
                   f"{v['d_phi_var']:+10.3g} {v['ks']:7.4f} {v['wasserstein']:9.3g}")
         if "plot" in row:
             print(f"  plot {row['plot']}")

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import argparse
 
+from .._constants import PAPER_INTERCEPT
 from ._common import add_json_flag, print_json
 
 
@@ -33,7 +34,7 @@ def run(args: argparse.Namespace) -> int:
         print("fewer than two distinct phi_mean: no line fitted")
     else:
         print(f"sigma^2 = {summary['slope']:.4g} phi_mean + c;  phi(sigma^2 = 0) = "
-              f"{summary['intercept']:.4f} +- {summary['intercept_err']:.4f}   (paper: 0.842 +- 0.002)")
+              f"{summary['intercept']:.4f} +- {summary['intercept_err']:.4f}   (paper: {PAPER_INTERCEPT[0]} +- {PAPER_INTERCEPT[1]})")
         for mu, fit in summary["by_mu"].items():
             print(f"  mu = {mu} alone ({fit['points']} points): phi(sigma^2 = 0) = "
                   f"{fit['intercept']:.4f} +- {fit['intercept_err']:.4f}")
