@@ -5,7 +5,7 @@ Use it from a test module with::
     from slurm_cluster import slurm_cluster  # noqa: F401
 
     def test_something(slurm_cluster):
-        job_id = granopack.scheduler.submit(script, "slurm", env=slurm_cluster.env)
+        job_id = granopack.scheduling.submit(script, "slurm", env=slurm_cluster.env)
         records = slurm_cluster.wait(job_id, n_tasks=4)
 
 The session-scoped fixture starts, from Debian's packages (./bootstrap installs them), its own

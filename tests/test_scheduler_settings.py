@@ -7,8 +7,9 @@ import tomllib
 import pytest
 
 from granopack.errors import InputError
-from granopack.scheduler import (
+from granopack.scheduling import (
     BatchSettings,
+    batch_system,
     SchedulerError,
     array_size,
     cancel,
@@ -17,6 +18,7 @@ from granopack.scheduler import (
     submit,
     task_log,
 )
+from granopack.scheduling.base import index_ranges
 
 PLACES = {
     "job_name": "ls_sweep",
@@ -73,22 +75,22 @@ def test_memory_units(text, mib):
 
 
 @pytest.mark.parametrize("key, value, match", [
-    ("kind", "local", r"executor\.kind: 'local' is not a valid option .*'slurm', 'pbs'"),
+    ("kind", "local", r"executor\.kind 'local' is not a valid option\. Please choose one of slurm, pbs"),
     ("time", "1:00", r'executor\.time: expected a wall time "HH:MM:SS"'),
     ("time", "01:60:00", r"executor\.time: .*minutes and seconds < 60"),
     ("time", "00:00:00", r"executor\.time: expected a wall time > 0"),
-    ("time", 3600, r"executor\.time: expected .* \(a string\), got int 3600"),
+    ("time", 3600, r"executor\.time must be a string, got 3600 \(int\)"),
     ("mem", "4", r'executor\.mem: expected a memory size like "4G"'),
-    ("mem", 4096, r"executor\.mem: .*got int 4096"),
+    ("mem", 4096, r"executor\.mem must be a string, got 4096 \(int\)"),
     ("mem", "0M", r"executor\.mem: expected a memory size > 0"),
     ("mem", "4G ", r"executor\.mem: expected a memory size like"),
-    ("ntasks", 0, r"executor\.ntasks: expected an integer >= 1, got 0"),
-    ("ntasks", 2.0, r"executor\.ntasks: expected an integer >= 1, got float 2\.0"),
-    ("ntasks", True, r"executor\.ntasks: expected an integer >= 1, got bool True"),
-    ("points_per_task", -1, r"executor\.points_per_task: expected an integer >= 1, got -1"),
-    ("modules", "lammps", r"executor\.modules: expected a list of strings, got str 'lammps'"),
-    ("modules", ["ok", 3], r"executor\.modules\[1\]: expected .* \(a string\), got int 3"),
-    ("setup", "export A=1", r"executor\.setup: expected a list of strings"),
+    ("ntasks", 0, r"executor\.ntasks must be >= 1, got 0"),
+    ("ntasks", 2.0, r"executor\.ntasks must be an integer, got 2\.0 \(float\)"),
+    ("ntasks", True, r"executor\.ntasks must be an integer, got True \(bool\)"),
+    ("points_per_task", -1, r"executor\.points_per_task must be >= 1, got -1"),
+    ("modules", "lammps", r"executor\.modules must be a list of strings, got 'lammps' \(str\)"),
+    ("modules", ["ok", 3], r"executor\.modules\[1\] must be a string, got 3 \(int\)"),
+    ("setup", "export A=1", r"executor\.setup must be a list of strings"),
     ("template_dir", "no/such/folder", r"executor\.template_dir: no such folder"),
     ("launcher", "srun  --mpi=pmix", r"executor\.launcher: expected words separated by single spaces"),
 ])
@@ -177,7 +179,7 @@ def test_setup_lines_refuse_substitution_chaining_and_newlines(line, match):
 
 def test_array_size():
     assert [array_size(n, 3) for n in (1, 2, 3, 4, 9, 10)] == [1, 1, 1, 2, 3, 4]
-    with pytest.raises(InputError, match="n_points: expected an integer >= 1, got 0"):
+    with pytest.raises(InputError, match="n_points must be >= 1, got 0"):
         array_size(0, 1)
 
 
@@ -198,28 +200,26 @@ def test_missing_scheduler_command_says_what_to_install(tmp_path):
 def test_scheduler_calls_validate_their_arguments(tmp_path):
     with pytest.raises(InputError, match="script_path: no such file"):
         submit(tmp_path / "none.sh", "slurm")
-    with pytest.raises(InputError, match="kind: 'sge' is not a valid option"):
+    with pytest.raises(InputError, match="kind 'sge' is not a valid option. Please choose one of slurm, pbs"):
         submit(tmp_path / "none.sh", "sge")
     with pytest.raises(InputError, match=r"job_id: not a slurm job id: '1; scancel -u root'"):
         cancel("1; scancel -u root", "slurm")
 
 
-def test_resubmitted_indices_are_compressed_into_ranges():
-    from granopack.scheduler import _index_ranges
-
-    assert _index_ranges([8, 0, 1, 2, 5, 7, 2]) == "0-2,5,7-8"
-    assert _index_ranges([3]) == "3"
-    with pytest.raises(InputError, match="indices: expected a non-empty list"):
-        _index_ranges([])
-    with pytest.raises(InputError, match="indices: expected an integer >= 0, got -1"):
-        _index_ranges([-1])
-
-
-def test_pbs_resubmission_of_single_indices_is_refused(tmp_path):
-    script = tmp_path / "job.sh"
-    script.write_text("#!/bin/bash\n")
-    with pytest.raises(InputError, match="indices: PBS Pro's -J takes a range"):
-        submit(script, "pbs", indices=[1, 3])
+def test_resubmitted_indices_become_each_systems_array_option():
+    slurm, pbs = batch_system("slurm"), batch_system("pbs")
+    assert slurm.array_option([8, 0, 1, 2, 5, 7, 2]) == ["--array=0-2,5,7-8"]
+    assert slurm.array_option([3]) == ["--array=3"]
+    # PBS Pro's -J takes one range of at least two indices: the smallest covering one
+    assert pbs.array_option([8, 0, 1, 2, 5, 7, 2]) == ["-J", "0-8"]
+    assert pbs.array_option([3, 5]) == ["-J", "3-5"]
+    assert pbs.array_option([3]) == ["-J", "2-3"]
+    assert pbs.array_option([0]) == ["-J", "0-1"]
+    assert index_ranges([8, 0, 1, 2, 5, 7, 2]) == [(0, 2), (5, 5), (7, 8)]
+    with pytest.raises(InputError, match="indices must be a non-empty list"):
+        index_ranges([])
+    with pytest.raises(InputError, match="indices must be >= 0, got -1"):
+        index_ranges([-1])
 
 
 def test_task_log_picks_the_newest_submission(tmp_path):
@@ -232,8 +232,6 @@ def test_task_log_picks_the_newest_submission(tmp_path):
 
 
 def test_pbs_qstat_parsing():
-    from granopack.scheduler import _parse_qstat
-
     text = """Job Id: 123[].pbs01
     job_state = B
 Job Id: 123[0].pbs01
@@ -247,4 +245,4 @@ Job Id: 123[2].pbs01
 Job Id: 123[3].pbs01
     job_state = Q
 """
-    assert _parse_qstat(text) == {0: "COMPLETED", 1: "FAILED", 2: "RUNNING", 3: "PENDING"}
+    assert batch_system("pbs").parse_query(text) == {0: "COMPLETED", 1: "FAILED", 2: "RUNNING", 3: "PENDING"}

@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 from slurm_cluster import slurm_cluster  # noqa: F401
 
-from granopack.scheduler import (
+from granopack.scheduling import (
     QUEUED_STATES,
     RUNNING_STATES,
     BatchSettings,

@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 
 from granopack.errors import InputError
-from granopack.scheduler import BatchSettings, render_batch_script
+from granopack.scheduling import BatchSettings, render_batch_script
 
 REFS = Path(__file__).parent / "batch_refs"
 UPDATE = os.environ.get("GRANOPACK_UPDATE_REFS") == "1"
@@ -127,5 +127,5 @@ def test_misspelt_variable_in_a_user_template_is_an_error(tmp_path):
         '{% extends "granopack/slurm.sh.j2" %}\n'
         "{% block footer %}\necho {{ job_nmae }}\n{% endblock footer %}\n"
     )
-    with pytest.raises(InputError, match=r"batch template slurm\.sh\.j2.*'job_nmae' is undefined"):
+    with pytest.raises(InputError, match=r"template slurm\.sh\.j2.*'job_nmae' is undefined"):
         render_batch_script(BatchSettings(kind="slurm", template_dir=tmp_path), n_points=2, **PLACES)
