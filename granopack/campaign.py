@@ -23,6 +23,7 @@ from .engines import ENGINES, MAX_SEED, GrowthParameters
 from . import _checks
 from .errors import InputError
 from .families import measured_families
+from .scheduling import LOCAL, BatchSettings, executor_kinds
 
 NAME = re.compile(r"[A-Za-z0-9_-]{1,64}")
 MAX_POINTS = 10_000
@@ -141,14 +142,14 @@ def _campaign(path: Path, doc: dict, *, check_output: bool = True) -> Campaign:
     _keys(doc, "", {"campaign", "engine", "sweep", "analysis", "model", "executor"}, required={"campaign", "engine"})
     top = _table(doc, "campaign")
     _keys(top, "campaign", {"name", "seed", "replicas", "output", "description"}, required={"name", "seed"})
-    name = _string(top, "campaign.name", "name")
+    name = _checks.string(_value(top, "campaign.name"), "campaign.name")
     if not NAME.fullmatch(name):
         raise InputError(f"campaign.name must match [A-Za-z0-9_-]{{1,64}}, got {name!r}")
-    seed = _int(top, "campaign.seed", "seed", 0, 2**63 - 1)
-    replicas = _int(top, "campaign.replicas", "replicas", 1, 1000, default=1)
+    seed = _checks.integer(_value(top, "campaign.seed"), "campaign.seed", 0, 2**63 - 1)
+    replicas = _checks.integer(_value(top, "campaign.replicas", 1), "campaign.replicas", 1, 1000)
     if "description" in top:
-        _string(top, "campaign.description", "description")
-    output = Path(_string(top, "campaign.output", "output", default=f"results/{name}"))
+        _checks.string(top["description"], "campaign.description")
+    output = Path(_checks.string(_value(top, "campaign.output", f"results/{name}"), "campaign.output"))
     if "\x00" in str(output):
         raise InputError("campaign.output must be a path without NUL characters")
     if check_output and (output.is_absolute() or ".." in output.parts):
@@ -160,13 +161,11 @@ def _campaign(path: Path, doc: dict, *, check_output: bool = True) -> Campaign:
 
     eng = _table(doc, "engine")
     _keys(eng, "engine", {"name", "timeout", "template_dir", *ENGINE_FIELDS}, required={"name"})
-    engine = _string(eng, "engine.name", "name")
-    if engine not in ENGINES:
-        raise InputError(f"engine.name must be one of {', '.join(ENGINES)}, got {engine!r}")
-    timeout = _float(eng, "engine.timeout", "timeout", 1.0, 7 * 24 * 3600.0, default=3600.0)
+    engine = _checks.choice(_value(eng, "engine.name"), "engine.name", ENGINES)
+    timeout = _checks.number(_value(eng, "engine.timeout", 3600.0), "engine.timeout", 1.0, 7 * 24 * 3600.0)
     template_dir = None
     if "template_dir" in eng:
-        template_dir = path.resolve().parent / _string(eng, "engine.template_dir", "template_dir")
+        template_dir = path.resolve().parent / _checks.string(eng["template_dir"], "engine.template_dir")
         if not template_dir.is_dir():
             raise InputError(f"engine.template_dir: {template_dir} is not a folder")
     engine_params = {k: v for k, v in eng.items() if k not in ("name", "timeout", "template_dir")}
@@ -200,10 +199,8 @@ def _campaign(path: Path, doc: dict, *, check_output: bool = True) -> Campaign:
 
     ana = _table(doc, "analysis", default={})
     _keys(ana, "analysis", {"phi_bins", "gap_bins"})
-    analysis = {
-        "phi_bins": _int(ana, "analysis.phi_bins", "phi_bins", 5, 1000, default=60),
-        "gap_bins": _int(ana, "analysis.gap_bins", "gap_bins", 5, 1000, default=60),
-    }
+    analysis = {k: _checks.integer(_value(ana, f"analysis.{k}", 60), f"analysis.{k}", 5, 1000)
+                for k in ("phi_bins", "gap_bins")}
 
     mod = _table(doc, "model", default={})
     _keys(mod, "model", {"gaps", "samples", "redistribute", "construction"})
@@ -215,22 +212,20 @@ def _campaign(path: Path, doc: dict, *, check_output: bool = True) -> Campaign:
         _checks.choice(g, f"model.gaps[{i}]", families)
     model = {
         "gaps": gaps,
-        "samples": _int(mod, "model.samples", "samples", 100, 10**8, default=10_000),
-        "redistribute": _choice(mod, "model.redistribute", "redistribute", ("paper", "exact", "none"), "paper"),
-        "construction": _choice(mod, "model.construction", "construction", ("half", "radical"), "half"),
+        "samples": _checks.integer(_value(mod, "model.samples", 10_000), "model.samples", 100, 10**8),
+        "redistribute": _checks.choice(_value(mod, "model.redistribute", "paper"), "model.redistribute",
+                                       ("paper", "exact", "none")),
+        "construction": _checks.choice(_value(mod, "model.construction", "half"), "model.construction",
+                                       ("half", "radical")),
     }
 
     executor = dict(_table(doc, "executor", default={}))
-    kind = executor.get("kind", "local")
-    if kind not in ("local", "slurm", "pbs"):
-        raise InputError(f"executor.kind must be one of local, slurm, pbs, got {kind!r}")
-    jobs = _int(executor, "executor.jobs", "jobs", 1, 1024, default=0) or None
-    if kind == "local":
+    kind = _checks.choice(_value(executor, "executor.kind", LOCAL), "executor.kind", executor_kinds())
+    jobs = None if "jobs" not in executor else _checks.integer(executor["jobs"], "executor.jobs", 1, 1024)
+    if kind == LOCAL:
         _keys(executor, "executor", {"kind", "jobs"})
-        executor = {"kind": "local", "jobs": jobs}
+        executor = {"kind": LOCAL, "jobs": jobs}
     else:
-        from .scheduler import BatchSettings
-
         executor = {"kind": kind, "jobs": jobs,
                     "batch": BatchSettings.from_table(executor, base_dir=path.resolve().parent, extra_keys=("jobs",))}
     return Campaign(path, name, seed, replicas, output, engine, engine_params, timeout, template_dir, sweep,
@@ -238,13 +233,12 @@ def _campaign(path: Path, doc: dict, *, check_output: bool = True) -> Campaign:
 
 
 def _engine_params(params: dict, where: Callable[[str], str]) -> GrowthParameters:
-    """GrowthParameters from `params`, or an InputError prefixed with where(field) for the
-    field the message names (its first word)."""
+    """GrowthParameters from `params`, or its InputError prefixed with where(field), the
+    field the error names (`InputError.field`)."""
     try:
         return GrowthParameters(**params, seed=1)
     except InputError as exc:
-        field = str(exc).split(" ", 1)[0].split("[", 1)[0]
-        raise InputError(f"{where(field)}: {exc}") from None
+        raise exc.at(where(exc.field)) from None
 
 
 def _keys(table: dict, where: str, allowed: set, required: set = frozenset()) -> None:
@@ -266,30 +260,14 @@ def _table(doc: dict, name: str, default: Any = None) -> dict:
     return value
 
 
-def _get(table: dict, key: str, default: Any, where: str, check: Callable[[Any], bool], expected: str):
-    if key not in table:
-        if default is None:
-            raise InputError(f"missing key {where}")
-        return default
-    value = table[key]
-    if not check(value):
-        raise InputError(f"{where} must be {expected}, got {value!r}")
-    return value
+_REQUIRED = object()
 
 
-def _string(table, where, key, default=None) -> str:
-    return _get(table, key, default, where, lambda v: isinstance(v, str) and v != "", "a non-empty string")
-
-
-def _int(table, where, key, lo, hi, default=None) -> int:
-    return _get(table, key, default, where, lambda v: isinstance(v, int) and not isinstance(v, bool) and lo <= v <= hi,
-                f"an integer in [{lo}, {hi}]")
-
-
-def _float(table, where, key, lo, hi, default=None) -> float:
-    ok = lambda v: isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and lo <= v <= hi  # noqa: E731
-    return float(_get(table, key, default, where, ok, f"a number in [{lo:g}, {hi:g}]"))
-
-
-def _choice(table, where, key, choices, default) -> str:
-    return _get(table, key, default, where, lambda v: v in choices, f"one of {', '.join(choices)}")
+def _value(table: dict, where: str, default: Any = _REQUIRED) -> Any:
+    """``table[key]`` for the last part of the TOML path `where`, else `default` (if given)."""
+    key = where.rsplit(".", 1)[-1]
+    if key in table:
+        return table[key]
+    if default is _REQUIRED:
+        raise InputError(f"missing key {where}", key=where)
+    return default

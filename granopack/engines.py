@@ -88,32 +88,32 @@ def input_name(engine: str) -> str:
 def _number(name: str, value, lo: float, hi: float, *, lo_open: bool = False, hi_open: bool = False) -> float:
     """A finite real in [lo, hi] (either end open on request); refuses strings and booleans outright."""
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
-        raise InputError(f"{name} must be a number, got {value!r} ({type(value).__name__})")
+        raise InputError(f"{name} must be a number, got {value!r} ({type(value).__name__})", key=name)
     x = float(value)
     if not math.isfinite(x):
-        raise InputError(f"{name} must be finite, got {value!r}")
+        raise InputError(f"{name} must be finite, got {value!r}", key=name)
     if x < lo or x > hi or (lo_open and x == lo) or (hi_open and x == hi):
         raise InputError(
-            f"{name} must be in {'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}, got {value!r}"
-        )
+            f"{name} must be in {'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}, got {value!r}",
+            key=name)
     return x
 
 
 def _integer(name: str, value, lo: int, hi: int) -> int:
     """An int in [lo, hi]; refuses strings, booleans and floats."""
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Integral):
-        raise InputError(f"{name} must be an integer, got {value!r} ({type(value).__name__})")
+        raise InputError(f"{name} must be an integer, got {value!r} ({type(value).__name__})", key=name)
     k = int(value)
     if not lo <= k <= hi:
-        raise InputError(f"{name} must be in [{lo}, {hi}], got {value!r}")
+        raise InputError(f"{name} must be in [{lo}, {hi}], got {value!r}", key=name)
     return k
 
 
 def _numbers(name: str, value, lo: float, hi: float, max_len: int = 8) -> tuple[float, ...]:
     if isinstance(value, (str, bytes)) or not hasattr(value, "__len__"):
-        raise InputError(f"{name} must be a sequence of numbers, got {value!r}")
+        raise InputError(f"{name} must be a sequence of numbers, got {value!r}", key=name)
     if not 1 <= len(value) <= max_len:
-        raise InputError(f"{name} must hold 1 to {max_len} numbers, got {len(value)}")
+        raise InputError(f"{name} must hold 1 to {max_len} numbers, got {len(value)}", key=name)
     return tuple(_number(f"{name}[{k}]", v, lo, hi, lo_open=True) for k, v in enumerate(value))
 
 
@@ -207,10 +207,9 @@ class GrowthParameters:
         if len(checked["weights"]) != len(checked["radii"]):
             raise InputError(
                 f"weights must have one entry per radius: {len(checked['radii'])} radii, "
-                f"{len(checked['weights'])} weights"
-            )
+                f"{len(checked['weights'])} weights", key="weights")
         if len(set(checked["radii"])) != len(checked["radii"]):
-            raise InputError(f"radii must be distinct, got {self.radii!r}")
+            raise InputError(f"radii must be distinct, got {self.radii!r}", key="radii")
         for name, value in checked.items():
             object.__setattr__(self, name, value)
         if self.box_length < MIN_BOX_RADII * self.r_large:
@@ -219,8 +218,7 @@ class GrowthParameters:
             need = math.ceil(self.phi * (MIN_BOX_RADII * self.r_large) ** 2 / (math.pi * mean_r2))
             raise InputError(
                 f"n = {self.n} disks give a box edge of {self.box_length:.4g}, below {MIN_BOX_RADII:g} r_L = "
-                f"{MIN_BOX_RADII * self.r_large:.4g}; expected n >= about {need} at phi = {self.phi:g}"
-            )
+                f"{MIN_BOX_RADII * self.r_large:.4g}; expected n >= about {need} at phi = {self.phi:g}", key="n")
 
     # derived quantities -----------------------------------------------------------------
 

@@ -72,11 +72,11 @@ def test_shipped_campaign_is_valid_and_sized_for_a_laptop():
 @pytest.mark.parametrize(
     "edit, message",
     [
-        (("replicas = 2", "replicas = 0"), r"campaign.replicas must be an integer in \[1, 1000\], got 0"),
+        (("replicas = 2", "replicas = 0"), r"campaign.replicas must be in \[1, 1000\], got 0"),
         (("replicas = 2", 'replicas = "2"'), r"campaign.replicas must be an integer"),
         (('name = "t"', 'name = "a b"'), r"campaign.name must match"),
         (('name = "t"', 'name = "x;rm"'), r"campaign.name must match"),
-        (('name = "lammps"', 'name = "gromacs"'), r"engine.name must be one of lammps, yade"),
+        (('name = "lammps"', 'name = "gromacs"'), r"engine.name 'gromacs' is not a valid option. Please choose one of lammps, yade"),
         (("n = 300", "n = 3.5"), r"engine.n: n must be an integer"),
         (("n = 300", "n = -1"), r"engine.n: n must be"),
         (("n = 300", 'n = "300\\nshell rm -rf /"'), r"engine.n: n must be an integer"),
@@ -91,7 +91,7 @@ def test_shipped_campaign_is_valid_and_sized_for_a_laptop():
         (("seed = 11", "seed = 1.5"), r"campaign.seed must be an integer"),
         (("[sweep]", f"[sweep]\ncheck_every = {list(range(1, 101))}\nrelax_steps = {list(range(1000, 1020))}"),
          r"the campaign has 24000 points; at most 10000"),
-        (("n = 300", "n = 300\ntimeout = 0"), r"engine.timeout must be a number in \[1, 604800\]"),
+        (("n = 300", "n = 300\ntimeout = 0"), r"engine.timeout must be in \[1, 604800\], got 0"),
     ],
 )
 def test_bad_values_name_the_key_and_what_was_expected(tmp_path, edit, message):
@@ -105,11 +105,11 @@ def test_bad_values_name_the_key_and_what_was_expected(tmp_path, edit, message):
     "extra, message",
     [
         ('[model]\ngaps = ["empirical", "gaussian"]', r"model.gaps\[1\] 'gaussian' is not a valid option. Please choose one of empirical, empirical-cut"),
-        ("[model]\nsamples = 5", r"model.samples must be an integer in \[100, 100000000\]"),
-        ('[model]\nredistribute = "some"', r"model.redistribute must be one of paper, exact, none"),
-        ("[analysis]\nphi_bins = 1", r"analysis.phi_bins must be an integer in \[5, 1000\]"),
-        ('[executor]\nkind = "cloud"', r"executor.kind must be one of local, slurm, pbs"),
-        ("[executor]\njobs = 0", r"executor.jobs must be an integer in \[1, 1024\]"),
+        ("[model]\nsamples = 5", r"model.samples must be in \[100, 100000000\], got 5"),
+        ('[model]\nredistribute = "some"', r"model.redistribute 'some' is not a valid option. Please choose one of paper, exact, none"),
+        ("[analysis]\nphi_bins = 1", r"analysis.phi_bins must be in \[5, 1000\], got 1"),
+        ('[executor]\nkind = "cloud"', r"executor.kind 'cloud' is not a valid option. Please choose one of local, slurm, pbs"),
+        ("[executor]\njobs = 0", r"executor.jobs must be in \[1, 1024\], got 0"),
         ('[executor]\nkind = "local"\npartition = "x"', r"unknown key 'executor.partition'"),
         ('[executor]\nkind = "slurm"\npartition = "a;b"', r"executor.partition"),
         ('[executor]\nkind = "slurm"\naccount = "$(whoami)"', r"executor.account"),
