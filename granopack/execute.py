@@ -7,12 +7,22 @@ log's tail). Those files are the truth; the campaign file ``<output>/campaign.h5
 from them by a single writer (:func:`collect`), so a crash or SIGKILL at any moment loses at
 most the points that were running, and a rerun skips every point whose ``result.h5`` exists.
 The local executor and the cluster's array tasks run the same :func:`run_point`.
+
+A point is *claimed* before it runs: an exclusive advisory lock (``flock``) on
+``runs/<key>/.claim``, which holds the claimant's pid and host. Two campaigns on one folder
+(two terminals, a local run beside a cluster array task) therefore share the work: a point
+claimed by the other is not run twice; the local executor waits for it and counts its
+outcome, an array task reports it and moves on. The kernel drops the lock when the process
+dies, SIGKILL included, so nothing stale is ever left to clean up (docs/reliability.md).
 """
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import json
 import os
 import signal
+import socket
 import sys
 import time
 import traceback
@@ -20,6 +30,7 @@ from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from multiprocessing import get_context
 from pathlib import Path
+from typing import Iterator
 
 from ._process import die_with_parent
 from .campaign import Campaign, Point, load
@@ -30,6 +41,8 @@ RESULT_NAME = "result.h5"
 ERROR_NAME = "error.json"
 CAMPAIGN_FILE = "campaign.h5"
 PLAN_COPY = "campaign.toml"
+#: The lock file of a point's claim, in its run folder; its text names the holder.
+CLAIM_NAME = ".claim"
 #: Seconds between two merges of campaign.h5 while points are running (the result files are
 #: the record; the merge is a convenience and rewrites the whole file).
 MERGE_EVERY_S = 30.0
@@ -37,7 +50,8 @@ MERGE_EVERY_S = 30.0
 
 @dataclass(frozen=True)
 class Outcome:
-    """What became of one point: ``status`` is "done", "failed" or "skipped" (already done)."""
+    """What became of one point: ``status`` is "done", "failed", "skipped" (already done) or
+    "busy" (claimed by another process, whose pid and host are the message)."""
 
     index: int
     key: str
@@ -78,11 +92,8 @@ def prepare(campaign: Campaign) -> list[Point]:
     Cluster tasks, ``status``, ``collect`` and ``report`` read the copy, so the campaign
     folder is self-contained.
     """
-    from .engines import render
-
     points = campaign.points
-    if points:  # a broken template of the user's is an error now, not one failed point after another
-        render(points[0].params, campaign.engine, template_dir=campaign.template_dir)
+    check_inputs(campaign, points[:1])  # a broken template of the user's is an error now, not one failed point after another
     check_run_folders(campaign, points)
     campaign.output.mkdir(parents=True, exist_ok=True)
     (campaign.output / "runs").mkdir(exist_ok=True)
@@ -90,6 +101,37 @@ def prepare(campaign: Campaign) -> list[Point]:
     if campaign.path.resolve() != copy.resolve():
         atomic_text(copy, campaign.path.read_text(encoding="utf-8"))
     return points
+
+
+def check_inputs(campaign: Campaign, points: list[Point]) -> None:
+    """Render the engine input of every point in memory, with the campaign's own templates
+    (``engine.template_dir``): the first bad one raises an InputError saying why."""
+    from .engines import render
+
+    for p in points:
+        render(p.params, p.engine, template_dir=campaign.template_dir)
+
+
+@contextlib.contextmanager
+def _claim(folder: Path, *, wait: bool = False) -> Iterator[str | None]:
+    """Hold the claim of the run folder `folder` for the ``with`` block.
+
+    Yields None when this process holds it, else who does (``"pid 123 on host n01"``). With
+    `wait`, blocks until the claim is free (and yields None).
+    """
+    fd = os.open(folder / CLAIM_NAME, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW, 0o666)
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | (0 if wait else fcntl.LOCK_NB))
+        except BlockingIOError:
+            holder = os.pread(fd, 200, 0).decode("utf-8", "replace").strip()
+            yield holder or "another process"
+            return
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, f"pid {os.getpid()} on host {socket.gethostname()}\n".encode(), 0)
+        yield None
+    finally:
+        os.close(fd)  # releases the lock; the kernel does the same when the process dies
 
 
 def load_folder(folder) -> Campaign:
@@ -101,22 +143,32 @@ def load_folder(folder) -> Campaign:
 
 
 def run_point(campaign: Campaign, point: Point, *, ranks: int = 1) -> Outcome:
-    """Render, run the engine, analyse, run the model, store: one point, end to end.
+    """Claim the point, then render, run the engine, analyse, run the model, store: one point,
+    end to end.
 
-    Never raises for a failure of the point itself: the error and the log's tail go into
-    ``error.json`` and the outcome says "failed". KeyboardInterrupt propagates (the engine is
-    killed on the way out).
+    A point claimed by another process is left to it (outcome "busy"). Never raises for a
+    failure of the point itself: the error and the log's tail go into ``error.json`` and the
+    outcome says "failed". KeyboardInterrupt propagates (the engine is killed on the way out).
     """
+    folder = run_dir(campaign, point)
+    if _own_file(folder / RESULT_NAME):
+        return Outcome(point.index, point.key, "skipped")
+    folder.mkdir(parents=True, exist_ok=True)
+    with _claim(folder) as holder:
+        if holder is not None:
+            return Outcome(point.index, point.key, "busy", holder)
+        if _own_file(folder / RESULT_NAME):  # the other process finished it meanwhile
+            return Outcome(point.index, point.key, "skipped")
+        return _run_claimed(campaign, point, folder, ranks)
+
+
+def _run_claimed(campaign: Campaign, point: Point, folder: Path, ranks: int) -> Outcome:
     from . import runners
     from .compare import predict_families
     from .stats import measure, pool
     from .store import write_point
 
-    folder = run_dir(campaign, point)
-    if _own_file(folder / RESULT_NAME):
-        return Outcome(point.index, point.key, "skipped")
     start = time.perf_counter()
-    folder.mkdir(parents=True, exist_ok=True)
     for stale in folder.glob(".*.tmp"):  # of a writer killed mid-write (SIGKILL); the folder is this point's
         stale.unlink(missing_ok=True)
     (folder / ERROR_NAME).unlink(missing_ok=True)
@@ -159,6 +211,10 @@ def run_point(campaign: Campaign, point: Point, *, ranks: int = 1) -> Outcome:
 def run_local(campaign: Campaign, points: list[Point], *, jobs: int, progress: bool) -> list[Outcome]:
     """Run the points that are not done in a process pool of `jobs` workers.
 
+    A point claimed by another process (another campaign on the same folder) is not run
+    here: once this process's own points are done it waits for that claim to be released and
+    counts the point's outcome, or runs the point if its holder died without recording one.
+
     Merges the campaign file every `MERGE_EVERY_S` seconds, at the end and on an interrupt.
     Workers (and their engines) die with this process, even on SIGKILL, so a rerun never races
     a leftover of an earlier one.
@@ -178,11 +234,27 @@ def run_local(campaign: Campaign, points: list[Point], *, jobs: int, progress: b
     last_merge = time.monotonic()
     try:
         running = {pool.submit(run_point, campaign, p): p for p in todo}
-        while running:
+        waiting: list[Point] = []  # claimed by another process: their turn comes when ours are done
+        while running or waiting:
+            if not running:
+                point = waiting.pop(0)
+                with _claim(run_dir(campaign, point), wait=True):
+                    pass
+                if status(campaign, [point]).pending:  # the other died before recording it
+                    running[pool.submit(run_point, campaign, point)] = point
+                else:
+                    outcomes.append(Outcome(point.index, point.key, "skipped"))
+                    bar.update(1)
+                continue
             finished, _ = wait(running, return_when=FIRST_COMPLETED)
             for future in finished:
-                running.pop(future)
+                point = running.pop(future)
                 outcome = future.result()
+                if outcome.status == "busy":
+                    bar.write(f"point {outcome.index} ({outcome.key}) is being run by {outcome.message}; "
+                              "waiting for it", file=sys.stderr)
+                    waiting.append(point)
+                    continue
                 outcomes.append(outcome)
                 bar.update(1)
                 if outcome.status == "failed":
@@ -207,7 +279,8 @@ def run_local(campaign: Campaign, points: list[Point], *, jobs: int, progress: b
 
 
 def run_task(campaign: Campaign, points: list[Point], index: int, points_per_task: int, *, ranks: int) -> list[Outcome]:
-    """What one cluster array task does: its chunk of points, in order, each end to end."""
+    """What one cluster array task does: its chunk of points, in order, each end to end (a
+    point claimed by another process is left to it: outcome "busy")."""
     chunk = points[index * points_per_task:(index + 1) * points_per_task]
     if not chunk:
         raise InputError(f"task index {index} is past the end of the plan ({len(points)} points, "

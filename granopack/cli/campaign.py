@@ -2,16 +2,13 @@
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 import time
 from pathlib import Path
 
-from ..errors import InputError
+from ..scheduling import LOCAL, executor_kinds
 from ._common import add_json_flag, number, print_json, print_table
-
-JOBS_FILE = "jobs.json"
 
 
 def add_parser(sub) -> None:
@@ -26,8 +23,8 @@ def add_parser(sub) -> None:
     p.add_argument("file", metavar="FILE", help="the campaign file (TOML)")
     p.add_argument("--jobs", type=number(int, 1, 1024), default=None,
                    help="local worker processes (default [executor] jobs, else the number of cores)")
-    p.add_argument("--backend", choices=("local", "slurm", "pbs"), default=None,
-                   help="where to run (default [executor] kind); slurm/pbs submit a job array")
+    p.add_argument("--backend", choices=executor_kinds(), default=None,
+                   help="where to run (default [executor] kind); a batch system submits a job array")
     p.add_argument("-o", "--output", metavar="DIR", default=None,
                    help="the campaign folder, instead of the file's [campaign] output (which must stay "
                    "next to the campaign file): e.g. a folder on scratch")
@@ -80,7 +77,7 @@ def run_campaign(args: argparse.Namespace) -> int:
     if args.dry_run:
         return _dry_run(campaign, backend, args.json)
     points = prepare(campaign)
-    if backend != "local":
+    if backend != LOCAL:
         return _submit(campaign, points, backend, args.json)
     jobs = args.jobs or campaign.executor.get("jobs") or len(os.sched_getaffinity(0))
     start = time.perf_counter()
@@ -88,7 +85,7 @@ def run_campaign(args: argparse.Namespace) -> int:
     state = status(campaign, points)
     summary = {"campaign": campaign.name, "output": str(campaign.output), "total": state.total,
                "done": len(state.done), "failed": len(state.failed), "pending": len(state.pending),
-               "ran": sum(o.status != "skipped" for o in outcomes), "wall_s": time.perf_counter() - start}
+               "ran": sum(o.status in ("done", "failed") for o in outcomes), "wall_s": time.perf_counter() - start}
     if args.json:
         print_json(summary)
     else:
@@ -99,17 +96,14 @@ def run_campaign(args: argparse.Namespace) -> int:
 
 
 def _dry_run(campaign, backend: str, as_json: bool) -> int:
-    from ..engines import render
-    from ..execute import is_done
+    from ..execute import check_inputs, is_done
+    from ..submission import write_script
 
     points = campaign.points
-    for p in points:
-        render(p.params, p.engine)  # every input renders, or the first bad one says why
+    check_inputs(campaign, points)  # every input renders, with the campaign's templates, or the first bad one says why
     plan = [{"index": p.index, "key": p.key, **p.swept, "replica": p.replica, "seed": p.params.seed,
              "done": is_done(campaign, p)} for p in points]
-    script = None
-    if backend != "local":
-        script = _write_script(campaign, points, backend)
+    script = None if backend == LOCAL else write_script(campaign, points, backend)
     if as_json:
         print_json({"campaign": campaign.name, "output": str(campaign.output), "backend": backend,
                     "points": plan, "script": None if script is None else str(script)})
@@ -130,52 +124,19 @@ def _cell(value) -> str:
     return f"{value:g}" if isinstance(value, float) else str(value)
 
 
-def _write_script(campaign, points, backend: str) -> Path:
-    from ..execute import prepare
-    from ..scheduler import BatchSettings, render_batch_script
-    from .._files import atomic_text
-
-    settings = campaign.executor.get("batch")
-    if settings is None or settings.kind != backend:
-        settings = BatchSettings.from_table({"kind": backend})
-    prepare(campaign)
-    logs = campaign.output / "logs"
-    logs.mkdir(exist_ok=True)
-    text = render_batch_script(settings, job_name=campaign.name, campaign_dir=campaign.output.resolve(),
-                               n_points=len(points), python=sys.executable, log_dir=logs.resolve())
-    script = campaign.output / f"{campaign.name}.{backend}.sh"
-    atomic_text(script, text)
-    return script
-
-
 def _submit(campaign, points, backend: str, as_json: bool) -> int:
-    from ..execute import is_done
-    from ..scheduler import submit
-    from .._files import atomic_text
+    from ..submission import submit_campaign
 
-    script = _write_script(campaign, points, backend)
-    per_task = campaign.executor["batch"].points_per_task if campaign.executor.get("batch") else 1
-    tasks = sorted({p.index // per_task for p in points if not is_done(campaign, p)})
-    n_tasks = -(-len(points) // per_task)
-    if not tasks:
-        job = None
-    else:
-        indices = None if len(tasks) == n_tasks else tasks
-        job = submit(script, backend, indices=indices)
-        record = {"job_id": job, "kind": backend, "tasks": tasks, "points_per_task": per_task,
-                  "submitted": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
-        jobs_file = campaign.output / JOBS_FILE
-        history = json.loads(jobs_file.read_text()) if jobs_file.is_file() else []
-        atomic_text(jobs_file, json.dumps(history + [record], indent=1) + "\n")
-    out = {"campaign": campaign.name, "output": str(campaign.output), "backend": backend, "job_id": job,
-           "tasks": len(tasks), "script": str(script)}
+    sub = submit_campaign(campaign, points, backend)
+    out = {"campaign": campaign.name, "output": str(campaign.output), "backend": backend, "job_id": sub.job_id,
+           "tasks": len(sub.tasks), "script": str(sub.script)}
     if as_json:
         print_json(out)
-    elif job is None:
+    elif sub.job_id is None:
         print(f"campaign {campaign.name}: every point is stored; nothing to submit")
     else:
-        print(f"submitted {backend} job {job}: {len(tasks)} array task(s) of {per_task} point(s); "
-              f"then 'granopack collect {campaign.output}'")
+        print(f"submitted {backend} job {sub.job_id}: {len(sub.tasks)} array task(s) of {sub.points_per_task} "
+              f"point(s); then 'granopack collect {campaign.output}'")
     return 0
 
 
@@ -211,15 +172,16 @@ def run_collect(args: argparse.Namespace) -> int:
 
 def run_status(args: argparse.Namespace) -> int:
     from ..execute import load_folder, status
+    from ..submission import queue, silent_tasks
 
     campaign = load_folder(args.folder)
     state = status(campaign, campaign.points)
     out = _counts(state)
-    queue = _queue(Path(args.folder))
-    out.update({k: v for k, v in queue.items() if k != "states"})
-    silent = _silent_tasks(campaign, state.pending, queue)
+    queued = queue(Path(args.folder))
+    out.update({k: v for k, v in queued.items() if k != "states"})
+    silent = silent_tasks(campaign, state.pending, queued)
     if args.json:
-        if queue:  # a cluster submission: also the array tasks that died without a record
+        if queued:  # a cluster submission: also the array tasks that died without a record
             out["failed_tasks"] = [{"task": t, "points": pts, "log": str(log)} for t, pts, log in silent]
         print_json(out)
         return 0
@@ -238,40 +200,5 @@ def _print_tail(text: str, lines: int = 8) -> None:
         print(f"    {line}")
 
 
-def _silent_tasks(campaign, pending, queue: dict) -> list:
-    """Array tasks of the last submission that left pending points and are no longer queued or
-    running, with their log (a task that died before any point could record its failure, e.g.
-    in a module or setup line): (task index, point indices, log path)."""
-    from ..scheduler import QUEUED_STATES, RUNNING_STATES, task_log
-
-    if not pending or "job_id" not in queue and "queued" not in queue:
-        return []
-    per_task = json.loads((campaign.output / JOBS_FILE).read_text())[-1].get("points_per_task", 1)
-    states = queue.get("states") or {}
-    found = []
-    for task in sorted({p.index // per_task for p in pending}):
-        log = task_log(campaign.output / "logs", task)
-        if log is None or states.get(task) in QUEUED_STATES | RUNNING_STATES:
-            continue
-        found.append((task, [p.index for p in pending if p.index // per_task == task], log))
-    return found
-
-
 def _counts(state) -> dict:
     return {"done": len(state.done), "failed": len(state.failed), "pending": len(state.pending), "total": state.total}
-
-
-def _queue(folder: Path) -> dict:
-    """Queued and running array tasks of the last submission, where the scheduler still knows it."""
-    from ..scheduler import QUEUED_STATES, RUNNING_STATES, SchedulerError, queue_state
-
-    jobs_file = folder / JOBS_FILE
-    if not jobs_file.is_file():
-        return {}
-    try:
-        last = json.loads(jobs_file.read_text())[-1]
-        states = queue_state(last["job_id"], last["kind"])
-    except (ValueError, KeyError, IndexError, SchedulerError, InputError):
-        return {"queued": None, "running": None}
-    return {"job_id": last["job_id"], "queued": sum(s in QUEUED_STATES for s in states.values()),
-            "running": sum(s in RUNNING_STATES for s in states.values()), "states": states}
