@@ -180,7 +180,7 @@ def test_bad_campaign_file_exits_2_with_one_line(tmp_path):
     (tmp_path / "bad.toml").write_text(path)
     out = subprocess.run([str(GRANOPACK), "campaign", str(tmp_path / "bad.toml")], capture_output=True, text=True)
     assert out.returncode == 2 and out.stderr.count("\n") == 1
-    assert "campaign.replicas must be an integer" in out.stderr and "Traceback" not in out.stderr
+    assert "campaign.replicas must be in [1, 1000], got -1" in out.stderr and "Traceback" not in out.stderr
 
 
 def _start(path: Path) -> subprocess.Popen:
