@@ -1,6 +1,7 @@
 """Campaigns run for real (LAMMPS): results, resumption, failures, SIGKILL and Ctrl-C."""
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -235,3 +236,19 @@ def test_killed_campaign_loses_nothing_and_the_rerun_completes(tmp_path, how):
     _, points, failures = read_campaign(out / "campaign.h5")
     keys = [p.key for p in points]
     assert len(keys) == len(set(keys)) == 6 and not failures
+
+
+def test_dry_run_renders_with_the_campaigns_own_templates(tmp_path):
+    # was: --dry-run rendered the packaged templates, so a broken user template passed the dry run
+    broken = Path(__file__).parent / "bad_inputs" / "templates_broken"
+    shutil.copytree(broken, tmp_path / "mine")
+    path = campaign_file(tmp_path)
+    path.write_text(path.read_text().replace("timeout = 120", 'timeout = 120\ntemplate_dir = "mine"'))
+    dry = subprocess.run([str(GRANOPACK), "campaign", str(path), "--dry-run"], capture_output=True, text=True)
+    assert dry.returncode == 2 and dry.stderr.count("\n") == 1, dry.stderr
+    assert "'wall_lo' is undefined" in dry.stderr and dry.stdout == ""
+    render = subprocess.run([str(GRANOPACK), "render", "--engine", "lammps", "--n", "300", "--phi", "0.7",
+                             "--template-dir", str(tmp_path / "mine")],
+                            capture_output=True, text=True)
+    assert render.returncode == 2 and "'wall_lo' is undefined" in render.stderr
+    assert not (tmp_path / "out").exists()
