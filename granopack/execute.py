@@ -13,7 +13,7 @@ A point is *claimed* before it runs: an exclusive advisory lock (``flock``) on
 (two terminals, a local run beside a cluster array task) therefore share the work: a point
 claimed by the other is not run twice; the local executor waits for it and counts its
 outcome, an array task reports it and moves on. The kernel drops the lock when the process
-dies, SIGKILL included, so nothing stale is ever left to clean up (docs/reliability.md).
+dies, SIGKILL included, so nothing stale is ever left to clean up (docs/cluster.md).
 """
 from __future__ import annotations
 
@@ -43,6 +43,8 @@ CAMPAIGN_FILE = "campaign.h5"
 PLAN_COPY = "campaign.toml"
 #: The lock file of a point's claim, in its run folder; its text names the holder.
 CLAIM_NAME = ".claim"
+# The granopack process a claim names: this one, or in a pool worker its campaign process.
+_claimant = os.getpid()
 #: Seconds between two merges of campaign.h5 while points are running (the result files are
 #: the record; the merge is a convenience and rewrites the whole file).
 MERGE_EVERY_S = 30.0
@@ -116,7 +118,8 @@ def check_inputs(campaign: Campaign, points: list[Point]) -> None:
 def _claim(folder: Path, *, wait: bool = False) -> Iterator[str | None]:
     """Hold the claim of the run folder `folder` for the ``with`` block.
 
-    Yields None when this process holds it, else who does (``"pid 123 on host n01"``). With
+    Yields None when this process holds it, else who does (``"pid 123 on host n01"``, the
+    granopack command that claimed it). With
     `wait`, blocks until the claim is free (and yields None).
     """
     fd = os.open(folder / CLAIM_NAME, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW, 0o666)
@@ -128,7 +131,7 @@ def _claim(folder: Path, *, wait: bool = False) -> Iterator[str | None]:
             yield holder or "another process"
             return
         os.ftruncate(fd, 0)
-        os.pwrite(fd, f"pid {os.getpid()} on host {socket.gethostname()}\n".encode(), 0)
+        os.pwrite(fd, f"pid {_claimant} on host {socket.gethostname()}\n".encode(), 0)
         yield None
     finally:
         os.close(fd)  # releases the lock; the kernel does the same when the process dies
@@ -349,7 +352,9 @@ def _tail_of(folder: Path, lines: int = 20) -> str:
 def _worker_init() -> None:
     """Pool initializer: the worker dies with the campaign process (and its engine with it);
     Ctrl-C is left to the campaign process, SIGTERM ends the worker and its engine at once."""
+    global _claimant
     die_with_parent()
+    _claimant = os.getppid()  # claims name the campaign process, the one a user sees and can stop
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the main process's to handle
     signal.signal(signal.SIGTERM, _exit_on_term)
 

@@ -76,7 +76,9 @@ def test_two_campaigns_on_one_folder_run_every_point_once(tmp_path):
     assert all((s["done"], s["failed"], s["pending"]) == (6, 0, 0) for s in summaries), summaries
     assert sum(s["ran"] for s in summaries) == 6  # each point ran in exactly one of the two
     assert all(s["ran"] > 0 for s in summaries)  # and they shared the work
-    assert "is being run by pid" in outs[0][1] + outs[1][1]
+    pids = {first.pid, second.pid}
+    waits = [line for _, err in outs for line in err.splitlines() if "is being run by pid" in line]
+    assert waits and all(int(line.split("pid ")[1].split()[0]) in pids for line in waits)
     runs = tmp_path / "out" / "runs"
     assert len(list(runs.glob("*/result.h5"))) == 6
     assert list(runs.glob("*/error.json")) == []
@@ -98,7 +100,7 @@ def test_an_array_task_beside_a_local_run_leaves_it_the_point_it_runs(tmp_path):
     task = subprocess.run([str(GRANOPACK), "campaign-task", tmp_path / "out", "0"], capture_output=True,
                           text=True, timeout=300)
     assert task.returncode == 0, task.stderr
-    assert task.stdout.startswith(f"point 0 ({plan[0]['key']}): busy: pid ")
+    assert task.stdout.startswith(f"point 0 ({plan[0]['key']}): busy: pid {local.pid} on host ")
     out, err = local.communicate(timeout=600)
     assert local.returncode == 0, err
     summary = json.loads(out)
