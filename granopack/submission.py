@@ -21,7 +21,8 @@ from .execute import is_done, prepare
 from .scheduling import (QUEUED_STATES, RUNNING_STATES, BatchSettings, SchedulerError, array_size,
                          queue_state, render_batch_script, submit, task_log)
 
-__all__ = ["JOBS_FILE", "Submission", "queue", "silent_tasks", "submit_campaign", "tasks_with_work", "write_script"]
+__all__ = ["JOBS_FILE", "Submission", "queue", "settings_for", "silent_tasks", "submit_campaign", "tasks_with_work",
+           "write_script"]
 
 #: The record of a campaign folder's submissions: a JSON list, one object per submission.
 JOBS_FILE = "jobs.json"
