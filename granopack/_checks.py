@@ -23,7 +23,7 @@ import numpy as np
 
 from .errors import InputError
 
-__all__ = ["Alphabet", "array", "choice", "integer", "number", "number_tuple", "readonly", "string", "token"]
+__all__ = ["Alphabet", "array", "choice", "disks", "integer", "number", "number_tuple", "readonly", "string", "token"]
 
 
 def _is_bool(value: Any) -> bool:
@@ -168,3 +168,57 @@ def readonly(a: Any) -> np.ndarray:
     out = np.ascontiguousarray(a)
     out.flags.writeable = False
     return out
+
+
+def disks(positions: Any, radii: Any, box: Any, *, ids: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Disks that can be tessellated in `box`: shapes, finite centres, radii > 0, walls.
+
+    Parameters
+    ----------
+    positions : (N, 2) array_like of float
+        Centres; on a bounded axis of `box` each must lie strictly inside ``(lo, hi)``.
+    radii : (N,) array_like of float
+        Radii, finite and > 0, same length unit.
+    box : granopack.Box
+    ids : (N,) int64 array, optional
+        Particle ids, named in messages (``particle id 7``) instead of row numbers
+        (``particle 3``).
+
+    Returns
+    -------
+    positions : (N, 2) float64, a new array (not folded into the box)
+    radii : (N,) float64, a new array
+    """
+    from .box import Box
+
+    if not isinstance(box, Box):
+        raise InputError(f"box must be a granopack.Box, got {type(box).__name__}", key="box")
+    pos = np.array(array(positions, "positions", (None, 2), finite=False))
+    rad = np.array(array(radii, "radii", (None,), finite=False))
+    n = pos.shape[0]
+    if rad.shape != (n,):
+        raise InputError(f"radii must have shape (N,) = ({n},) to match positions, got {rad.shape}", key="radii")
+    if n == 0:
+        raise InputError("positions is empty; expected at least one disk", key="positions")
+
+    def name(i: int) -> str:
+        return f"particle {i}" if ids is None else f"particle id {ids[i]}"
+
+    bad = np.flatnonzero(~np.isfinite(pos).all(axis=1))
+    if bad.size:
+        raise InputError(f"{name(bad[0])} has a non-finite position {tuple(pos[bad[0]].tolist())}; "
+                         "expected finite numbers", key="positions")
+    bad = np.flatnonzero(~(np.isfinite(rad) & (rad > 0)))
+    if bad.size:
+        raise InputError(f"{name(bad[0])} has radius {float(rad[bad[0]])!r}; expected a finite radius > 0",
+                         key="radii")
+    for axis in range(2):
+        if box.periodic[axis]:
+            continue
+        x, lo, hi = pos[:, axis], box.lo[axis], box.hi[axis]
+        bad = np.flatnonzero(~((x > lo) & (x < hi)))
+        if bad.size:
+            raise InputError(
+                f"{name(bad[0])} at {'xy'[axis]} = {float(x[bad[0]])!r} is on or outside the bounded box "
+                f"({lo!r}, {hi!r}); expected every centre strictly inside the walls", key="positions")
+    return pos, rad

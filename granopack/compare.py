@@ -227,7 +227,7 @@ def _run_slices(pooled):
     """(source, frames, particle slice, pair slice, r_S) of each run: consecutive frames of one file."""
     runs = []
     for f in pooled.frames:
-        key = f.source.get("file")
+        key = f.source.file
         if runs and runs[-1][0] == key:
             src, n, (k0, _), (p0, _), rs = runs[-1]
             runs[-1] = (src, n + 1, (k0, f.particles[1]), (p0, f.pairs[1]), min(rs, f.r_small))

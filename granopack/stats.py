@@ -32,9 +32,10 @@ from typing import Iterable, Iterator, Sequence
 
 import numpy as np
 
+from ._checks import readonly
 from .box import Box
 from .errors import InputError
-from .io import Packing, _where
+from .io import Packing, Provenance
 from .tessellation import laguerre
 
 __all__ = ["Region", "FrameStats", "FrameInfo", "PooledStats", "Histogram", "measure", "pool", "analyze",
@@ -105,12 +106,6 @@ def parse_region(text: str) -> Region:
     return Region.inner(fraction)
 
 
-def _readonly(a) -> np.ndarray:
-    a = np.ascontiguousarray(a)
-    a.flags.writeable = False
-    return a
-
-
 class _Moments:
     """φ̄, σ², s̄/r_S, std(s)/r_S, n̄ and ⟨|ψ6|⟩ of the samples ``phi``, ``gaps``,
     ``neighbours`` and ``psi6`` (NaN where there are none), gaps in units of ``r_small``."""
@@ -174,7 +169,7 @@ class FrameStats(_Moments):
         Smallest radius in the frame (all particles).
     box : Box
     timestep : int or None
-    source : dict
+    source : Provenance
         The packing's provenance (``file``, ``frame``, ``length_unit``, ...).
     """
 
@@ -192,7 +187,7 @@ class FrameStats(_Moments):
     r_small: float
     box: Box
     timestep: int | None = None
-    source: dict = field(default_factory=dict)
+    source: Provenance = field(default_factory=Provenance)
 
     @property
     def n_counted(self) -> int:
@@ -241,7 +236,7 @@ def measure(packing: Packing, *, region: Region | None = None) -> FrameStats:
     try:
         tess = laguerre(pos, rad, box)
     except InputError as exc:
-        raise InputError(f"{_where(packing.source)}{exc}") from None
+        raise InputError(f"{packing.source.where()}{exc}", key=exc.key) from None
     n = packing.n_particles
     counted = ~tess.empty
     if region is not None:
@@ -263,21 +258,21 @@ def measure(packing: Packing, *, region: Region | None = None) -> FrameStats:
         phi = np.pi * rad[idx] ** 2 / tess.areas[idx]
     ids, types = packing.ids, packing.types
     return FrameStats(
-        phi=_readonly(phi),
-        ids=_readonly(ids[idx]),
-        types=_readonly(types[idx]),
-        radii=_readonly(rad[idx]),
-        neighbours=_readonly(nb[idx].astype(np.int64)),
-        psi6=_readonly(psi[idx].astype(np.complex128)),
-        gaps=_readonly(tess.gaps[keep]),
-        gap_ids=_readonly(np.sort(ids[kp], axis=1)),
-        gap_types=_readonly(_pair_types(ids, types, kp)),
+        phi=readonly(phi),
+        ids=readonly(ids[idx]),
+        types=readonly(types[idx]),
+        radii=readonly(rad[idx]),
+        neighbours=readonly(nb[idx].astype(np.int64)),
+        psi6=readonly(psi[idx].astype(np.complex128)),
+        gaps=readonly(tess.gaps[keep]),
+        gap_ids=readonly(np.sort(ids[kp], axis=1)),
+        gap_types=readonly(_pair_types(ids, types, kp)),
         n_atoms=n,
         n_empty=int(tess.empty.sum()),
         r_small=float(rad.min()),
         box=box,
         timestep=packing.timestep,
-        source=dict(packing.source),
+        source=packing.source,
     )
 
 
@@ -312,7 +307,7 @@ class FrameInfo:
 
     Attributes
     ----------
-    source : dict
+    source : Provenance
         The packing's provenance (``file``, ``frame``, ``length_unit``, ...).
     timestep : int or None
     box : Box
@@ -323,7 +318,7 @@ class FrameInfo:
         ``[start, stop)`` of this frame's samples in the pooled particle and pair arrays.
     """
 
-    source: dict
+    source: Provenance
     timestep: int | None
     box: Box
     n_atoms: int
@@ -421,7 +416,7 @@ class PooledStats(_Moments):
         if self.phi_radii.size == 0:
             return np.zeros(0, bool)
         cut = 0.5 * (self.phi_radii.min() + self.phi_radii.max())
-        return _readonly(self.phi_radii > cut)
+        return readonly(self.phi_radii > cut)
 
     def summary(self) -> dict:
         """The ``granopack analyze`` summary: exactly the keys of :data:`SUMMARY_KEYS`.
@@ -492,7 +487,7 @@ class PooledStats(_Moments):
             neighbours=self.neighbours[a:b], psi6=self.psi6[a:b], gaps=self.gaps[c:d],
             gap_ids=self.gap_ids[c:d], gap_types=self.gap_types[c:d], n_atoms=info.n_atoms,
             n_empty=info.n_empty, r_small=info.r_small, box=info.box, timestep=info.timestep,
-            source=dict(info.source),
+            source=info.source,
         )
 
 
@@ -508,8 +503,8 @@ def _histogram(values, bins, range, masks) -> Histogram:
     counts, edges = np.histogram(values, bins=bins, range=range)
     width = np.diff(edges)
     norm = values.size * width
-    parts = {name: _readonly(np.histogram(values[m], bins=edges)[0] / norm) for name, m in masks.items()}
-    return Histogram(edges=_readonly(edges), density=_readonly(counts / norm), parts=parts)
+    parts = {name: readonly(np.histogram(values[m], bins=edges)[0] / norm) for name, m in masks.items()}
+    return Histogram(edges=readonly(edges), density=readonly(counts / norm), parts=parts)
 
 
 def pool(frames: Iterable[FrameStats]) -> PooledStats:
@@ -538,21 +533,21 @@ def pool(frames: Iterable[FrameStats]) -> PooledStats:
         for k in names:
             parts[k].append(getattr(f, k))
         k1, p1 = k0 + f.phi.size, p0 + f.gaps.size
-        infos.append(FrameInfo(source=dict(f.source), timestep=f.timestep, box=f.box, n_atoms=f.n_atoms,
+        infos.append(FrameInfo(source=f.source, timestep=f.timestep, box=f.box, n_atoms=f.n_atoms,
                                n_empty=f.n_empty, r_small=f.r_small, particles=(k0, k1), pairs=(p0, p1)))
-        units.add(f.source.get("length_unit"))
+        units.add(f.source.length_unit)
         k0, p0 = k1, p1
     if not infos:
         raise InputError("no frames to pool; expected at least one")
 
     def cat(k, shape=(0,), dtype=np.float64):
-        return _readonly(np.concatenate(parts[k]) if parts[k] else np.empty(shape, dtype))
+        return readonly(np.concatenate(parts[k]) if parts[k] else np.empty(shape, dtype))
 
     return PooledStats(
         phi=cat("phi"), phi_ids=cat("ids"), phi_types=cat("types"), phi_radii=cat("radii"),
         neighbours=cat("neighbours"), psi6=cat("psi6"), gaps=cat("gaps"),
-        gap_ids=_readonly(np.concatenate(parts["gap_ids"]).reshape(-1, 2)),
-        gap_types=_readonly(np.concatenate(parts["gap_types"]).reshape(-1, 2)),
+        gap_ids=readonly(np.concatenate(parts["gap_ids"]).reshape(-1, 2)),
+        gap_types=readonly(np.concatenate(parts["gap_types"]).reshape(-1, 2)),
         frames=tuple(infos), length_unit=units.pop() if len(units) == 1 else None,
     )
 

@@ -20,6 +20,7 @@ from . import __version__
 from .box import Box
 from ._files import atomic_h5
 from .errors import InputError
+from .io import Provenance
 from .stats import SUMMARY_KEYS, FrameInfo, PooledStats
 
 __all__ = ["FORMAT", "SCHEMA_VERSION", "Analysis", "Run", "write_analysis", "read_analysis", "read_gaps",
@@ -149,7 +150,7 @@ def _runs(pooled: PooledStats) -> list[list[int]]:
     runs: list[list[int]] = []
     last = object()
     for k, f in enumerate(pooled.frames):
-        key = f.source.get("file")
+        key = f.source.file
         if not runs or key != last:
             runs.append([])
         runs[-1].append(k)
@@ -176,7 +177,7 @@ def _write(h5, pooled: PooledStats, params_json: str, hashes: dict) -> None:
         p0, p1 = first.pairs[0], last.pairs[1]
         g = runs.create_group(f"{r:04d}")
         src = first.source
-        name = src.get("file")
+        name = src.file
         g.attrs["source_file"] = "" if name is None else str(name)
         digest, size = hashes.get(name), None
         if name is not None and os.path.isfile(name):
@@ -185,23 +186,23 @@ def _write(h5, pooled: PooledStats, params_json: str, hashes: dict) -> None:
                 digest = sha256_file(name)
         g.attrs["source_sha256"] = digest or ""
         g.attrs["source_bytes"] = -1 if size is None else size
-        g.attrs["source_format"] = src.get("format") or ""
-        g.attrs["length_unit"] = src.get("length_unit") or UNKNOWN_UNIT
+        g.attrs["source_format"] = src.format or ""
+        g.attrs["length_unit"] = src.length_unit or UNKNOWN_UNIT
         g.attrs["n_frames"] = len(members)
         for group, sets, a, b in (("particles", _PARTICLE_SETS, k0, k1), ("pairs", _PAIR_SETS, p0, p1)):
             sub = g.create_group(group)
             for fname, attr, kind, desc in sets:
                 ds = sub.create_dataset(fname, data=getattr(pooled, attr)[a:b])
-                ds.attrs["unit"] = _unit(kind, src.get("length_unit"))
+                ds.attrs["unit"] = _unit(kind, src.length_unit)
                 ds.attrs["description"] = desc
         frames = g.create_group("frames")
         for k in members:
             f = pooled.frames[k]
             fg = frames.create_group(f"{k - members[0]:06d}")
-            fg.attrs["frame"] = -1 if f.source.get("frame") is None else int(f.source["frame"])
+            fg.attrs["frame"] = -1 if f.source.frame is None else int(f.source.frame)
             fg.attrs["timestep"] = -1 if f.timestep is None else int(f.timestep)
             fg.attrs["has_timestep"] = f.timestep is not None
-            fg.attrs["line"] = int(f.source.get("line") or 0)
+            fg.attrs["line"] = int(f.source.line or 0)
             fg.attrs["n_atoms"] = f.n_atoms
             fg.attrs["n_empty"] = f.n_empty
             fg.attrs["r_small"] = f.r_small
@@ -281,10 +282,9 @@ def _analysis_in(h5, name: str) -> Analysis:
                     arrays[attr].append(g[group][fname][()])
             for fname in sorted(g["frames"]):
                 a = g["frames"][fname].attrs
-                source = {"file": src_file, "frame": None if int(a["frame"]) < 0 else int(a["frame"]),
-                          "length_unit": unit, "format": fmt, "line": int(a["line"]) or None}
                 ts = int(a["timestep"]) if bool(a["has_timestep"]) else None
-                source["timestep"] = ts
+                source = Provenance(file=src_file, format=fmt, frame=None if int(a["frame"]) < 0 else int(a["frame"]),
+                                    timestep=ts, line=int(a["line"]) or None, length_unit=unit)
                 box = Box(tuple(a["box_lo"].tolist()), tuple(a["box_hi"].tolist()),
                           tuple(bool(v) for v in a["box_periodic"]))
                 pk, pp = a["particles"], a["pairs"]

@@ -9,12 +9,10 @@ import math
 
 import numpy as np
 
+from ._constants import PAPER_RADII, PAPER_WEIGHTS
 from .box import Box
 from .errors import InputError
 
-#: The paper's bidispersity: r_L / r_S = 43 / 29, one large for two small.
-PAPER_RADII = (43.0, 29.0)
-PAPER_WEIGHTS = (1.0, 2.0)
 
 
 def bidisperse_disks(
@@ -51,7 +49,7 @@ def bidisperse_disks(
     radii : (n,) float64
     box : Box
     """
-    from scipy.spatial import cKDTree  # here: the constants above are imported by every CLI start
+    from scipy.spatial import cKDTree  # here: importing this module must stay cheap
 
     if not (isinstance(n, (int, np.integer)) and n >= 1):
         raise InputError(f"n must be an integer >= 1, got {n!r}")

@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ._checks import disks, readonly
 from ._regular import regular_triangulation
 from .box import Box
 from .errors import InputError
@@ -182,50 +183,19 @@ def laguerre(
     empty = np.ones(n, bool)
     empty[corners[:, 1]] = False
     return Tessellation(
-        areas=_readonly(areas),
-        pairs=_readonly(pairs),
-        edge_lengths=_readonly(edge_lengths),
-        gaps=_readonly(gaps),
-        empty=_readonly(empty),
+        areas=readonly(areas),
+        pairs=readonly(pairs),
+        edge_lengths=readonly(edge_lengths),
+        gaps=readonly(gaps),
+        empty=readonly(empty),
         box=box,
-        _vertices=_readonly(centres),
-        _corners=_readonly(corners),
+        _vertices=readonly(centres),
+        _corners=readonly(corners),
     )
 
 
 def _validated(positions, radii, box: Box) -> tuple[np.ndarray, np.ndarray]:
-    if not isinstance(box, Box):
-        raise InputError(f"box must be a granopack.Box, got {type(box).__name__}")
-    try:
-        pos = np.array(positions, dtype=np.float64)
-        rad = np.array(radii, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise InputError(f"positions and radii must be numeric arrays: {exc}") from None
-    if pos.ndim != 2 or pos.shape[1] != 2:
-        raise InputError(f"positions must have shape (N, 2), got {pos.shape}")
-    if rad.shape != (pos.shape[0],):
-        raise InputError(
-            f"radii must have shape (N,) = ({pos.shape[0]},) to match positions, got {rad.shape}"
-        )
-    if pos.shape[0] == 0:
-        raise InputError("positions is empty; expected at least one disk")
-    bad = np.flatnonzero(~np.isfinite(pos).all(axis=1))
-    if bad.size:
-        raise InputError(f"particle {bad[0]} has a non-finite position {tuple(pos[bad[0]])}; expected finite numbers")
-    bad = np.flatnonzero(~(np.isfinite(rad) & (rad > 0)))
-    if bad.size:
-        raise InputError(f"particle {bad[0]} has radius {rad[bad[0]]}; expected a finite radius > 0")
-    for axis in range(2):
-        if box.periodic[axis]:
-            continue
-        x = pos[:, axis]
-        bad = np.flatnonzero(~((x > box.lo[axis]) & (x < box.hi[axis])))
-        if bad.size:
-            i = bad[0]
-            raise InputError(
-                f"particle {i} at {'xy'[axis]} = {x[i]} is on or outside the bounded box "
-                f"({box.lo[axis]}, {box.hi[axis]}); expected a centre strictly inside the walls"
-            )
+    pos, rad = disks(positions, radii, box)
     pos = box.wrap(pos)
     # Two disks with the same centre and radius have no defined cells. Complex numbers sort
     # by real then imaginary part: one sort finds equal centres, then only those are checked.
@@ -379,9 +349,3 @@ def _neighbour_pairs(i, j, i_primary, j_primary, to_mirror, length, n, min_lengt
     total = np.bincount(inverse, length, minlength=uniq.size)
     pairs = np.column_stack((uniq // n, uniq % n)).astype(np.int64)
     return pairs, total
-
-
-def _readonly(a: np.ndarray) -> np.ndarray:
-    a = np.ascontiguousarray(a)
-    a.flags.writeable = False
-    return a

@@ -18,7 +18,7 @@ SQUARE_XY = [[1.0, 1.0], [3.0, 1.0], [1.0, 3.0], [3.0, 3.0]]
 def test_square4_frames_sorted_by_id_in_any_column_order():
     frames = list(read_lammps_dump(SQUARE4))
     assert [p.timestep for p in frames] == [100, 200, 300]
-    assert [p.source["frame"] for p in frames] == [0, 1, 2]
+    assert [p.source.frame for p in frames] == [0, 1, 2]
     for p in frames[:2]:
         np.testing.assert_array_equal(p.positions, SQUARE_XY)
         np.testing.assert_array_equal(p.ids, [1, 2, 3, 4])
@@ -50,7 +50,7 @@ def test_boundary_flags_set_periodicity_per_axis(tmp_path):
     (p,) = read_lammps_dump(f)
     assert p.box.periodic == (True, False)
     assert p.box.lo == (0.0, 0.0) and p.box.hi == (4.0, 4.0)  # disks already inside
-    assert p.source["boundary"] == "pp fm pp"
+    assert p.source.boundary == "pp fm pp"
 
 
 def test_shrink_wrapped_axis_widens_the_box_to_contain_the_disks(tmp_path):
@@ -98,12 +98,12 @@ def test_radius_map_and_radius_column(tmp_path):
 def test_length_unit_from_units_item_or_argument(tmp_path):
     f = write_text(tmp_path / "lj.dump", dump_frame(np.array(SQUARE_XY), np.ones(4), (0, 0), (4, 4), units="lj"))
     (p,) = read_lammps_dump(f)
-    assert p.source["length_unit"] == "sigma"
+    assert p.source.length_unit == "sigma"
     (p,) = read_lammps_dump(SQUARE4_WALLS, length_unit="mm")
-    assert p.source["length_unit"] == "mm"
+    assert p.source.length_unit == "mm"
     (p,) = read_lammps_dump(SQUARE4_WALLS)
-    assert p.source["length_unit"] is None
-    assert p.source["file"] == str(SQUARE4_WALLS) and p.source["frame"] == 0
+    assert p.source.length_unit is None
+    assert p.source.file == str(SQUARE4_WALLS) and p.source.frame == 0
 
 
 @pytest.mark.parametrize("text, expected", [
@@ -111,7 +111,7 @@ def test_length_unit_from_units_item_or_argument(tmp_path):
     ("0:-1", [0, 1]), ("1", [1]), ("-1", [2]), ("5:", []),
 ])
 def test_frame_selection(text, expected):
-    assert [p.source["frame"] for p in read_lammps_dump(SQUARE4, frames=parse_frames(text))] == expected
+    assert [p.source.frame for p in read_lammps_dump(SQUARE4, frames=parse_frames(text))] == expected
     assert [p.timestep for p in read_lammps_dump(SQUARE4, frames=parse_frames(text))] == [100 * (k + 1) for k in expected]
 
 
@@ -158,7 +158,7 @@ def test_truncated_inside_header(tmp_path):
     (ZERO_ATOMS, {}, r"zero_atoms.dump, frame 0 \(timestep 0\), line 4: the frame has 0 atoms"),
     (BINARY, {}, r"binary.dump is a binary file; expected a text file"),
     (SQUARE4, {"radius_column": "radius", "radius_map": {1: 1.0}}, "either radius_column or radius_map"),
-    (SQUARE4, {"backend": "fast"}, "backend='fast' is not a valid option. Please choose one of 'native', 'mdanalysis'"),
+    (SQUARE4, {"backend": "fast"}, "backend 'fast' is not a valid option. Please choose one of native, mdanalysis"),
 ])
 def test_bad_input_names_file_frame_and_line(path, kwargs, message):
     with pytest.raises(InputError, match=message):
@@ -265,14 +265,14 @@ def test_real_gzip_dump_with_units_and_time_items(tmp_path):
     assert path.read_bytes()[:2] == b"\x1f\x8b"
     frames = list(read_lammps_dump(path))
     assert [p.timestep for p in frames] == [0, 40, 80]
-    assert all(p.source["length_unit"] == "sigma" for p in frames)  # 'units lj'
+    assert all(p.source.length_unit == "sigma" for p in frames)  # 'units lj'
     assert frames[0].box.hi == (length, length)
     assert sorted(set(frames[0].radii.tolist())) == [0.29, 0.43]
-    assert [p.source["length_unit"] for p in read_lammps_dump(path, frames=slice(None, None, -1))] == ["sigma"] * 3
+    assert [p.source.length_unit for p in read_lammps_dump(path, frames=slice(None, None, -1))] == ["sigma"] * 3
 
 
 def test_bad_options_are_refused_at_the_call_not_at_the_first_frame():
-    with pytest.raises(InputError, match="truncated='skip' is not a valid option"):
+    with pytest.raises(InputError, match="truncated 'skip' is not a valid option"):
         read_lammps_dump(SQUARE4, truncated="skip")
     with pytest.raises(InputError, match="frames step must not be 0"):
         read_lammps_dump(SQUARE4, frames=slice(None, None, 0))

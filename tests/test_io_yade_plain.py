@@ -31,7 +31,7 @@ def test_yade_export_with_cell_is_periodic_and_folded():
     np.testing.assert_array_equal(p.positions, SQUARE_XY)  # x = 5 -> 1, y = -1 -> 3
     np.testing.assert_array_equal(p.types, [1, 2, 1, 2])
     np.testing.assert_array_equal(p.ids, [0, 1, 2, 3])
-    assert p.source["format"] == "yade" and p.timestep is None
+    assert p.source.format == "yade" and p.timestep is None
     np.testing.assert_allclose(measure(p).phi, math.pi / 4)
     assert detect_format(YADE_CELL) == "yade"
 
@@ -44,7 +44,7 @@ def test_real_yade_export(tmp_path):
     (p,) = read_packings(tmp_path / "out.txt", length_unit="m")
     np.testing.assert_array_equal(p.positions, SQUARE_XY)
     np.testing.assert_array_equal(p.radii, 0.75)
-    assert p.box.periodic == (True, True) and p.source["length_unit"] == "m"
+    assert p.box.periodic == (True, True) and p.source.length_unit == "m"
     np.testing.assert_allclose(laguerre(p.positions, p.radii, p.box).areas, 4.0)
 
 
@@ -79,7 +79,7 @@ def test_plain_csv_frames_in_a_bounded_box():
     np.testing.assert_array_equal(a.types, [1, 2, 1])  # by increasing radius
     assert a.box.periodic == (False, False)
     assert a.box.lo == pytest.approx((7.1, 5.7)) and a.box.hi == pytest.approx((20.3, 18.9))
-    assert a.source["length_unit"] == "mm" and a.source["format"] == "plain"
+    assert a.source.length_unit == "mm" and a.source.format == "plain"
     # the cells tile the bounding box
     assert laguerre(a.positions, a.radii, a.box).areas.sum() == pytest.approx(a.box.area)
     assert detect_format(EXPERIMENT_CSV) == "plain"
@@ -115,5 +115,5 @@ def test_plain_errors(tmp_path):
 def test_read_packings_rejects_lammps_options_for_other_formats():
     with pytest.raises(InputError, match="radius_column/radius_map apply to LAMMPS dumps only"):
         list(read_packings(EXPERIMENT_CSV, radius_column="r"))
-    with pytest.raises(InputError, match="format='xyz' is not a valid option. Please choose one of 'auto', 'lammps', 'yade', 'plain'"):
+    with pytest.raises(InputError, match="format 'xyz' is not a valid option. Please choose one of auto, lammps, yade, plain"):
         list(read_packings(EXPERIMENT_CSV, format="xyz"))

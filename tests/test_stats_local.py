@@ -6,7 +6,7 @@ import pytest
 
 from factories import hexagonal_lattice, square_lattice
 from granopack import Box, InputError
-from granopack.io import Packing
+from granopack.io import Packing, Provenance
 from granopack.stats import (SUMMARY_KEYS, FrameStats, Region, analyze, measure, parse_region, pool)
 from granopack.synthetic import bidisperse_disks
 
@@ -16,7 +16,7 @@ HEX_PHI = math.pi / math.sqrt(12)
 def packing(pos, rad, box, types=None, **source):
     n = len(rad)
     return Packing(pos, rad, np.ones(n, int) if types is None else types, np.arange(1, n + 1), box,
-                   source={"file": "test", "frame": 0, **source})
+                   source=Provenance(**{"file": "test", "frame": 0, **source}))
 
 
 def test_touching_hexagonal_lattice():
@@ -156,7 +156,7 @@ def test_analyze_in_parallel_matches_the_oracle():
     expected = np.concatenate([np.full(36, math.pi / (math.sqrt(3) / 2 * (2 + g) ** 2)) for g in (0.0, 0.2, 0.4, 0.6, 0.8)])
     np.testing.assert_allclose(parallel.phi, expected, rtol=1e-13)
     np.testing.assert_allclose(parallel.phi, serial.phi, rtol=1e-14)
-    assert [f.source["frame"] for f in parallel.frames] == [0, 1, 2, 3, 4]
+    assert [f.source.frame for f in parallel.frames] == [0, 1, 2, 3, 4]
     assert parallel.s_mean_rs == pytest.approx(0.4)
 
 

@@ -13,7 +13,7 @@ import pytest
 from datafiles import SQUARE4
 from factories import hexagonal_lattice, square_lattice
 from granopack import InputError, __version__
-from granopack.io import Packing, read_lammps_dump
+from granopack.io import Packing, Provenance, read_lammps_dump
 from granopack.stats import analyze, measure, pool
 from granopack.store import FORMAT, read_analysis, read_gaps, summary_of, write_analysis
 
@@ -24,10 +24,10 @@ def lattice_frames():
     for k, gap in enumerate((0.2, 0.4)):
         pos, rad, box = hexagonal_lattice(4, 4, radius=1.0, gap=gap)
         frames.append(measure(Packing(pos, rad, np.ones(16, int), np.arange(16), box, timestep=10 * k,
-                                      source={"file": "a.dump", "frame": k, "length_unit": "mm", "format": "lammps"})))
+                                      source=Provenance(file="a.dump", frame=k, length_unit="mm", format="lammps"))))
     pos, rad, box = square_lattice(3, 3, radius=0.5, gap=1.0)
     frames.append(measure(Packing(pos, rad, np.full(9, 2), np.arange(9), box, timestep=None,
-                                  source={"file": "b.txt", "frame": 0, "length_unit": "mm", "format": "plain"})))
+                                  source=Provenance(file="b.txt", frame=0, length_unit="mm", format="plain"))))
     return pool(frames)
 
 
@@ -42,7 +42,7 @@ def test_round_trip_keeps_every_sample_and_frame(tmp_path):
     assert p.frames == pooled.frames or [f.particles for f in p.frames] == [f.particles for f in pooled.frames]
     for a, b in zip(p.frames, pooled.frames, strict=True):
         assert (a.timestep, a.box, a.n_atoms, a.particles, a.pairs) == (b.timestep, b.box, b.n_atoms, b.particles, b.pairs)
-        assert a.source["file"] == b.source["file"] and a.source["frame"] == b.source["frame"]
+        assert a.source.file == b.source.file and a.source.frame == b.source.frame
     assert p.summary() == pooled.summary()
     assert back.summary["r_small"] == 0.5
     assert back.parameters == {"region": None, "frames": "::"}

@@ -221,7 +221,7 @@ def test_results_are_read_only():
         ([(0.5, 0.5, 0.0)], [0.1], Box.square(1.0), r"positions must have shape \(N, 2\), got \(1, 3\)"),
         (np.empty((0, 2)), [], Box.square(1.0), r"positions is empty"),
         ([(0.5, 0.5), (0.2, 0.3), (0.5, 0.5), (0.5, 0.5)], [0.1, 0.1, 0.2, 0.1], Box.square(1.0), r"particles 0 and 3 are the same disk"),
-        ([("a", "b")], [0.1], Box.square(1.0), r"must be numeric arrays"),
+        ([("a", "b")], [0.1], Box.square(1.0), r"positions must be an array of numbers"),
         ([(0.5, 0.5), (1.0, 0.2)], [0.1, 0.1], Box.square(1.0, False), r"particle 1 at x = 1.0 is on or outside"),
         ([(0.5, 0.5), (0.2, -0.3)], [0.1, 0.1], Box.square(1.0, False), r"particle 1 at y = -0.3 is on or outside"),
         ([(0.5, 0.5), (0.2, 0.3), (0.5, 0.5)], [0.1, 0.1, 0.1], Box.square(1.0), r"particles 0 and 2 are the same disk"),

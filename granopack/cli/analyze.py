@@ -8,8 +8,9 @@ import sys
 import warnings
 
 from ..errors import InputError
-from ..io import FORMATS, parse_frames, parse_radius_map, read_packings
+from ..io import format_names, formats, options, read_packings
 from ..stats import analyze, parse_region
+from ..io.frames import frames_text
 from ._common import add_json_flag, number, print_json, print_table
 
 #: Table labels of the summary keys, in order.
@@ -25,34 +26,22 @@ LABELS = {
 
 
 def add_parser(sub) -> None:
+    kinds = [f.description for f in formats()]
     p = sub.add_parser(
         "analyze",
-        help="measure local area fractions and gaps of packings in LAMMPS dumps, YADE exports or tables",
-        description="Read packings frame by frame (LAMMPS text dumps, optionally gzip-compressed; YADE "
-        "text exports; plain 'frame x y r' tables), build their Laguerre tessellations and pool "
-        "phi_i = pi r_i^2 / V_i, the edge-to-edge gaps s and the neighbour counts over all frames "
-        "of all files. Prints phi_mean, phi_var (population variance), s_mean/r_S, s_std/r_S "
+        help=f"measure local area fractions and gaps of packings in {', '.join(kinds[:-1])} or {kinds[-1]}",
+        description=f"Read packings frame by frame ({'; '.join(kinds)}; optionally gzip-compressed), build their "
+        "Laguerre tessellations and pool phi_i = pi r_i^2 / V_i, the edge-to-edge gaps s and the neighbour counts "
+        "over all frames of all files. Prints phi_mean, phi_var (population variance), s_mean/r_S, s_std/r_S "
         "(r_S the smallest radius), n_mean, the particles counted and the frames.",
     )
     p.add_argument("inputs", nargs="+", metavar="DUMP", help="input files, analysed in the order given")
     p.add_argument("-o", "--output", metavar="OUT.h5", help="write every sample to an HDF5 analysis file (docs/hdf5.md)")
-    radius = p.add_mutually_exclusive_group()
-    radius.add_argument("--radius-column", metavar="NAME",
-                        help="dump column holding radii (default: radius, else diameter halved)")
-    radius.add_argument("--radius-map", metavar="TYPE=R,...", type=_radius_map,
-                        help="radius of each atom type, for dumps without a radius column, e.g. 1=0.43,2=0.29")
-    p.add_argument("--frames", metavar="START:STOP:STEP", type=_frames, default=slice(None),
-                   help="frames of each file to analyse, 0-based, negative from the end; write a negative start "
-                   "as --frames=-5: (default: all)")
-    p.add_argument("--region", metavar="inner=FRACTION", type=_region,
+    p.add_argument("--region", metavar="inner=FRACTION", type=_typed(parse_region),
                    help="count only particles whose whole cell lies in the central FRACTION of the box area "
                    "(the paper keeps inner=0.2 of its bounded packings; default: every particle)")
-    p.add_argument("--format", choices=FORMATS, default="auto", help="input format (default: from the first line)")
-    p.add_argument("--backend", choices=("native", "mdanalysis"), default="native",
-                   help="LAMMPS dump parser: granopack's NumPy reader (default) or MDAnalysis' LAMMPSDUMP "
-                   "reader (slower; needs the same atom count and coordinate columns in every frame)")
-    p.add_argument("--length-unit", metavar="UNIT", help="length unit of the inputs, recorded in the output "
-                   "(LAMMPS dumps with 'ITEM: UNITS' say it themselves)")
+    p.add_argument("--format", choices=format_names(), default="auto", help="input format (default: from the first line)")
+    _add_reader_options(p)
     p.add_argument("--plot", metavar="DIR", help="write P(phi) (with P_L and P_S) and P(s) as PNGs into DIR")
     p.add_argument("--bins", type=number(int, 1, 10_000), default=50, help="histogram bins of the plots (default 50)")
     p.add_argument("--jobs", type=number(int, 1, 1024), default=1, metavar="N",
@@ -71,9 +60,22 @@ def _typed(parse):
     return wrapped
 
 
-_radius_map = _typed(parse_radius_map)
-_frames = _typed(parse_frames)
-_region = _typed(parse_region)
+def _add_reader_options(p: argparse.ArgumentParser) -> None:
+    """One flag per reader option of the format registry (options of one group exclude each other)."""
+    groups = {}
+    for opt in options():
+        if not opt.flag:
+            continue
+        if opt.group is not None and opt.group not in groups:
+            groups[opt.group] = p.add_mutually_exclusive_group()
+        target = p if opt.group is None else groups[opt.group]
+        extra = {"type": _typed(opt.parse)} if opt.parse is not None else {}
+        target.add_argument(opt.cli_flag, dest=opt.name, metavar=opt.metavar, choices=opt.choices,
+                            default=opt.default, help=opt.help, **extra)
+
+
+def _reader_options(args: argparse.Namespace) -> dict:
+    return {opt.name: getattr(args, opt.name) for opt in options() if opt.flag}
 
 
 @contextlib.contextmanager
@@ -132,16 +134,14 @@ def run(args: argparse.Namespace) -> int:
 
     def packings():
         for name in args.inputs:
-            yield from read_packings(name, format=args.format, radius_column=args.radius_column,
-                                     radius_map=args.radius_map, frames=args.frames, length_unit=args.length_unit,
-                                     backend=args.backend)
+            yield from read_packings(name, format=args.format, **_reader_options(args))
 
     with _caught_warnings() as caught:
         try:
             pooled = analyze(packings(), region=args.region, jobs=args.jobs, progress=sys.stderr.isatty())
         except InputError as exc:
             if "no frames to pool" in str(exc):
-                selected = "" if args.frames == slice(None) else f" (--frames {_slice_text(args.frames)})"
+                selected = "" if args.frames == slice(None) else f" (--frames {frames_text(args.frames)})"
                 why = f": {'; '.join(caught)}" if caught else ""  # a truncated only frame: say so, on the one line
                 raise InputError(f"no complete frames selected{selected} in {', '.join(args.inputs)}{why}") from None
             raise
@@ -153,12 +153,12 @@ def run(args: argparse.Namespace) -> int:
     if args.output is not None:
         from ..store import write_analysis
 
-        parameters = {
-            "inputs": list(args.inputs), "format": args.format, "radius_column": args.radius_column,
-            "radius_map": {str(k): v for k, v in (args.radius_map or {}).items()} or None,
-            "frames": _slice_text(args.frames), "region": None if args.region is None else str(args.region),
-            "length_unit": args.length_unit, "backend": args.backend,
-        }
+        parameters = {"inputs": list(args.inputs), "format": args.format,
+                      "region": None if args.region is None else str(args.region)}
+        for opt in options():
+            if opt.flag:
+                value = getattr(args, opt.name)
+                parameters[opt.name] = value if opt.to_json is None else opt.to_json(value)
         write_analysis(args.output, pooled, parameters=parameters, hashes=hashes)
     if args.plot is not None:
         write_plots(pooled, args.plot, bins=args.bins)
@@ -167,10 +167,6 @@ def run(args: argparse.Namespace) -> int:
     else:
         print_table([(LABELS[k], v) for k, v in summary.items()], file=sys.stdout)
     return 0
-
-
-def _slice_text(sl: slice) -> str:
-    return ":".join("" if v is None else str(v) for v in (sl.start, sl.stop, sl.step))
 
 
 def write_plots(pooled, folder: str, *, bins: int = 50) -> list[str]:

@@ -1,0 +1,46 @@
+"""Reading packings: LAMMPS dumps, YADE text exports, plain experimental tables, and any registered format.
+
+Every reader yields :class:`Packing` objects, one per frame, in constant memory (one frame at a
+time), each with its :class:`Provenance`. Errors in the input raise
+:class:`~granopack.errors.InputError` with one message that names the file, the frame and,
+where possible, the line.
+
+Layout: `packing` (the types), `text` (the text-reading core every format shares), `frames`
+(frame selection), `registry` (the table of formats and their options, read by
+:func:`read_packings` and ``granopack analyze``), and one module per format: `lammps`,
+`yade`, `plain`. Adding a format is one module with a reader and a :class:`Format`, and one
+:func:`register` call (below, for the built-in ones).
+"""
+from __future__ import annotations
+
+from . import lammps, plain, yade
+from .frames import parse_frames
+from .lammps import TruncatedFrameWarning, parse_radius_map, read_lammps_dump
+from .packing import Packing, Provenance
+from .plain import read_plain
+from .registry import Format, Option, detect_format, format_names, formats, options, read_packings, register
+from .yade import read_yade_text
+
+__all__ = [
+    "Packing",
+    "Provenance",
+    "TruncatedFrameWarning",
+    "read_lammps_dump",
+    "read_yade_text",
+    "read_plain",
+    "read_packings",
+    "detect_format",
+    "parse_frames",
+    "parse_radius_map",
+    "Format",
+    "Option",
+    "register",
+    "formats",
+    "format_names",
+    "options",
+]
+
+# The built-in formats, in sniffing order (a fallback format is asked last whatever its place).
+for _format in (lammps.FORMAT, yade.FORMAT, plain.FORMAT):
+    register(_format)
+del _format

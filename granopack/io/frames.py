@@ -1,0 +1,105 @@
+"""Which frames of a file to read: one selection helper for every multi-frame format."""
+from __future__ import annotations
+
+from typing import Any, Callable, Hashable, Iterator
+
+import numpy as np
+
+from ..errors import InputError
+
+__all__ = ["FrameSelection", "frames_text", "parse_frames", "selected"]
+
+
+class FrameSelection:
+    """A validated frame selection: a slice of the frames of a file (0-based, negative from the end).
+
+    Parameters
+    ----------
+    frames : slice or int
+        An int ``k`` selects frame k alone (``-1`` the last).
+    """
+
+    def __init__(self, frames: slice | int) -> None:
+        if isinstance(frames, (int, np.integer)) and not isinstance(frames, bool):
+            frames = _one(int(frames))
+        elif isinstance(frames, slice):
+            for part in ("start", "stop", "step"):
+                v = getattr(frames, part)
+                if v is not None and not (isinstance(v, (int, np.integer)) and not isinstance(v, bool)):
+                    raise InputError(f"frames {part} must be an integer or None, got {v!r}", key="frames")
+            if frames.step == 0:
+                raise InputError("frames step must not be 0", key="frames")
+        else:
+            raise InputError(f"frames must be a slice or an int, got {frames!r}", key="frames")
+        self.slice = frames
+        start, stop, step = frames.start, frames.stop, frames.step
+        #: Negative parts need the number of frames first (one extra pass over the file).
+        self.needs_count = (step is not None and step < 0) or any(v is not None and v < 0 for v in (start, stop))
+        self._start, self._stop, self._step = start or 0, stop, step or 1
+
+    def keep(self, k: int) -> bool:
+        """Frame k is selected (for a selection that needs no count)."""
+        if k < self._start or (self._stop is not None and k >= self._stop):
+            return False
+        return (k - self._start) % self._step == 0
+
+    def past(self, k: int) -> bool:
+        """No frame after frame k is selected (for a selection that needs no count)."""
+        return self._stop is not None and k >= self._stop - 1
+
+
+def selected(frames: FrameSelection, scan: Callable[[bool], Iterator[tuple[Hashable, Any]]],
+             at: Callable[[Any], Any]) -> Iterator[tuple[int, Any]]:
+    """The selected frames of one file as ``(index in the file, data)``, in the selection's order.
+
+    Parameters
+    ----------
+    frames : FrameSelection
+    scan : callable
+        ``scan(full)`` yields every complete frame of the file in order, as ``(mark, data)``:
+        `mark` is what `at` needs to read that frame again (a byte offset, or the data itself),
+        `data` what the reader turns into a Packing (None unless `full`).
+    at : callable
+        ``at(mark)`` -> data of the frame at `mark`.
+
+    Without negative parts, one pass reads the frames and stops after the last one selected.
+    Otherwise a first pass counts the frames (and keeps only their marks, so memory stays one
+    frame), then each selected frame is read at its mark, in any order.
+    """
+    if not frames.needs_count:
+        for k, (_, data) in enumerate(scan(True)):
+            if frames.keep(k):
+                yield k, data
+            elif frames.past(k):
+                return
+        return
+    marks = [mark for mark, _ in scan(False)]
+    for k in np.arange(len(marks))[frames.slice]:
+        yield int(k), at(marks[k])
+
+
+def parse_frames(text: str) -> slice:
+    """``'START:STOP:STEP'`` (each part optional, negative allowed) or ``'K'`` -> slice (command-line text)."""
+    parts = text.split(":")
+    if len(parts) > 3 or not text.strip():
+        raise InputError(f"frames {text!r}; expected START:STOP:STEP, e.g. '10:', '::2', '-5:' or '7'", key="frames")
+    try:
+        vals = [int(p) if p.strip() else None for p in parts]
+    except ValueError:
+        raise InputError(f"frames {text!r}; expected integers in START:STOP:STEP, e.g. '10:', '::2', '-5:'",
+                         key="frames") from None
+    if len(vals) == 1:
+        return _one(vals[0])
+    if len(vals) == 3 and vals[2] == 0:
+        raise InputError(f"frames {text!r}: STEP must not be 0", key="frames")
+    return slice(*vals)
+
+
+def frames_text(sl: slice) -> str:
+    """A slice as ``'START:STOP:STEP'`` (the inverse of :func:`parse_frames`)."""
+    return ":".join("" if v is None else str(v) for v in (sl.start, sl.stop, sl.step))
+
+
+def _one(k: int) -> slice:
+    """The slice selecting frame k alone (k = -1: the last)."""
+    return slice(k, k + 1) if k != -1 else slice(-1, None)

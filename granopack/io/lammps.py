@@ -1,0 +1,578 @@
+"""LAMMPS text dumps (``dump custom``, ``dump atom``), optionally gzip-compressed.
+
+``ITEM: TIMESTEP`` ... ``ITEM: ATOMS id type x y z radius`` frames; columns in any order;
+coordinates unscaled (``x y``), scaled (``xs ys``), unwrapped (``xu yu``) or scaled unwrapped
+(``xsu ysu``); the boundary flags of ``ITEM: BOX BOUNDS`` (``pp``, ``ff``, ``fm``, ...) set
+periodicity per axis; ``ITEM: UNITS`` (written by ``dump_modify units yes``) sets the length
+unit.
+
+The per-atom lines are parsed by a streaming NumPy parser at full float64 precision, or with
+``backend="mdanalysis"`` by MDAnalysis' ``LAMMPSDUMP`` reader (through its
+``additional_columns``, which keep float64). Both share the frame scanner, so box boundary
+flags, changing atom counts (native backend only), truncated frames and messages behave the
+same.
+"""
+from __future__ import annotations
+
+import math
+import os
+import re
+import warnings
+from dataclasses import dataclass, replace
+from typing import Iterator, Mapping
+
+import numpy as np
+
+from .._checks import choice
+from ..box import Box
+from ..errors import InputError
+from .frames import FrameSelection, selected
+from .packing import Packing, Provenance
+from .registry import Format, Option
+from .text import Lines, check_2d, clip, finite, integer_problem, not_integers, parse_int
+
+__all__ = ["TruncatedFrameWarning", "read_lammps_dump", "parse_radius_map", "FORMAT"]
+
+#: LAMMPS ``units`` style -> length unit.
+LAMMPS_LENGTH_UNITS = {
+    "lj": "sigma",
+    "real": "angstrom",
+    "metal": "angstrom",
+    "si": "m",
+    "cgs": "cm",
+    "electron": "bohr",
+    "micro": "um",
+    "nano": "nm",
+}
+
+_COORDINATES = (("x", "y", "z"), ("xs", "ys", "zs"), ("xu", "yu", "zu"), ("xsu", "ysu", "zsu"))
+
+
+class TruncatedFrameWarning(UserWarning):
+    """The last frame of a file ends early and was skipped."""
+
+
+@dataclass
+class _Frame:
+    """Header of one LAMMPS dump frame (positions of its lines in the file)."""
+
+    index: int
+    line: int  # line number of 'ITEM: TIMESTEP'
+    offset: int  # byte offset of that line (in the decompressed stream)
+    timestep: int | None = None
+    n_atoms: int | None = None
+    bounds: np.ndarray | None = None  # (3, 2) lo, hi
+    flags: tuple[str, str, str] | None = None
+    columns: list[str] | None = None
+    units: str | None = None
+    atoms_line: int | None = None  # line number of the first atom line
+
+
+class _Truncated(Exception):
+    def __init__(self, frame: _Frame, reason: str) -> None:
+        super().__init__(reason)
+        self.frame = frame
+        self.reason = reason
+
+
+def _lammps_frames(lines: Lines, *, parse: bool, units: str | None = None, index: int = 0):
+    """Yield ``(_Frame, atom_lines or None)`` for each frame; raise _Truncated at a short end.
+
+    ``ITEM: UNITS`` is written in the first frame only: later frames inherit it (`units` is the
+    value for a scan that starts past the first frame, `index` that frame's number).
+    """
+    pending = lines.readline()
+    while True:
+        while pending and not pending.strip():
+            pending = lines.readline()
+        if not pending:
+            return
+        frame = _Frame(index=index, line=lines.line, offset=lines.tell() - len(pending), units=units)
+        src = Provenance(file=lines.name, frame=index)
+        item = pending
+        while True:
+            if not item:
+                raise _Truncated(frame, "the file ends inside the frame header")
+            text = item.strip().decode("ascii", "replace")
+            if not text.startswith("ITEM:"):
+                raise InputError(
+                    f"{src.where(lines.line)}expected an 'ITEM: ...' header line, got {clip(text)!r}"
+                )
+            name = text[5:].strip()
+            if name.startswith("ATOMS"):
+                frame.columns = name.split()[1:]
+                frame.atoms_line = lines.line + 1
+                break
+            value = lines.readline()
+            if not value:
+                raise _Truncated(frame, f"the file ends after '{text}'")
+            _header_item(frame, name, value, lines, src)
+            src = replace(src, timestep=frame.timestep)
+            item = lines.readline()
+        for what, got in (("ITEM: TIMESTEP", frame.timestep), ("ITEM: NUMBER OF ATOMS", frame.n_atoms),
+                          ("ITEM: BOX BOUNDS", frame.bounds)):
+            if got is None:
+                raise InputError(f"{src.where(lines.line)}the frame has no '{what}' before 'ITEM: ATOMS'")
+        if not frame.columns:
+            raise InputError(f"{src.where(lines.line)}'ITEM: ATOMS' names no columns; expected e.g. 'ITEM: ATOMS id type x y z radius'")
+        n = frame.n_atoms
+        body = lines.readlines(n)
+        if len(body) < n:
+            raise _Truncated(frame, f"the file ends after {len(body)} of {n} atom lines")
+        if b"ITEM:" in b"".join(body):  # a quick test; an 'ITEM:' inside an atom line is the parser's to refuse
+            k = next((k for k, b in enumerate(body) if b.lstrip().startswith(b"ITEM:")), None)
+            if k is not None:
+                raise InputError(
+                    f"{src.where(frame.atoms_line + k)}the frame has {k} atom lines but 'ITEM: NUMBER OF ATOMS' says {n}"
+                )
+        pending = lines.readline()
+        if pending.strip() and not pending.startswith(b"ITEM:"):
+            raise InputError(
+                f"{src.where(lines.line)}the frame has more atom lines than 'ITEM: NUMBER OF ATOMS' = {n}"
+            )
+        units = frame.units
+        yield frame, body if parse else None
+        index += 1
+
+
+def _header_item(frame: _Frame, name: str, value: bytes, lines: Lines, src: Provenance) -> None:
+    text = value.decode("ascii", "replace").strip()
+    here = src.where(lines.line)
+    if name == "TIMESTEP":
+        frame.timestep = parse_int(text, here, "the timestep")
+    elif name == "NUMBER OF ATOMS":
+        frame.n_atoms = parse_int(text, here, "the number of atoms")
+        if frame.n_atoms < 1:
+            raise InputError(f"{here}the frame has {frame.n_atoms} atoms; expected at least one")
+    elif name.startswith("BOX BOUNDS"):
+        words = name.split()[2:]
+        tilt = words[:3] == ["xy", "xz", "yz"]
+        flags = words[3:] if tilt else words
+        if flags and (len(flags) != 3 or not all(re.fullmatch(r"[pfsm]{2}", f) for f in flags)):
+            raise InputError(f"{src.where(lines.line - 1)}box boundary flags {' '.join(flags)!r}; expected three of pp, ff, fs, fm, sm, ... e.g. 'pp pp pp'")
+        rows = [text]
+        for _ in range(2):
+            more = lines.readline()
+            if not more:
+                raise _Truncated(frame, "the file ends inside 'ITEM: BOX BOUNDS'")
+            rows.append(more.decode("ascii", "replace").strip())
+        bounds = []
+        for k, row in enumerate(rows):
+            here = src.where(lines.line - 2 + k)
+            vals = row.split()
+            try:
+                nums = [float(v) for v in vals]
+            except ValueError:
+                nums = None
+            if nums is None or len(nums) != (3 if tilt else 2) or not all(math.isfinite(v) for v in nums):
+                raise InputError(f"{here}box bounds {clip(row)!r}; expected {'lo hi tilt' if tilt else 'two numbers lo hi'}")
+            if tilt and nums[2] != 0.0:
+                raise InputError(f"{here}the box is triclinic (tilt {float(nums[2])!r}); granopack reads orthogonal boxes only")
+            if not nums[1] > nums[0]:
+                raise InputError(f"{here}box bounds {clip(row)!r}; expected lo < hi")
+            bounds.append(nums[:2])
+        frame.bounds = np.array(bounds, dtype=np.float64)
+        frame.flags = tuple(flags) if flags else None
+    elif name == "UNITS":
+        frame.units = text
+    elif name == "TIME":
+        pass
+    else:
+        raise InputError(
+            f"{src.where(lines.line - 1)}unknown header 'ITEM: {name}'; expected TIMESTEP, NUMBER OF ATOMS, BOX BOUNDS, UNITS, TIME or ATOMS"
+        )
+
+
+
+
+def read_lammps_dump(
+    path,
+    *,
+    radius_column: str | None = None,
+    radius_map: Mapping[int, float] | None = None,
+    frames: slice | int = slice(None),
+    length_unit: str | None = None,
+    truncated: str = "warn",
+    backend: str = "native",
+) -> Iterator[Packing]:
+    """Read a LAMMPS text dump frame by frame.
+
+    Parameters
+    ----------
+    path : str or path-like
+        A ``dump custom`` / ``dump atom`` text file, optionally gzip-compressed.
+    radius_column : str, optional
+        The column holding radii (e.g. ``c_r`` or ``v_rad``); a column named ``diameter`` is
+        halved. Default: ``radius`` if present, else ``diameter``.
+    radius_map : mapping of int to float, optional
+        Radius of each atom type, for dumps without a radius column. Exclusive with
+        `radius_column`.
+    frames : slice or int
+        Which complete frames to read, 0-based, negative indices counted from the end (they
+        need one extra pass over the file to count the frames).
+    length_unit : str, optional
+        The length unit of the dump (recorded in ``Packing.source``). Default: from ``ITEM:
+        UNITS`` if the dump has it (``lj`` -> ``sigma``, ``real``/``metal`` -> ``angstrom``,
+        ...), else None (unknown).
+    truncated : {'warn', 'error'}
+        A last frame cut short (a run still writing, a full disk) is skipped with a
+        :class:`TruncatedFrameWarning`, or raises InputError.
+    backend : {'native', 'mdanalysis'}
+        Who parses the per-atom lines: granopack's NumPy parser, or MDAnalysis' LAMMPSDUMP
+        reader (slower, and it needs the same atom count in every frame).
+
+    Yields
+    ------
+    Packing
+        Particles sorted by id; positions in the dump's unit (scaled coordinates converted),
+        folded into the box on periodic axes; ``box`` periodic on an axis whose boundary flag
+        is ``pp``, bounded otherwise (on shrink-wrapped ``s``/``m`` axes the box is widened to
+        contain every disk). ``source`` has ``file``, ``frame``, ``timestep``,
+        ``length_unit``, ``format`` (``'lammps'``), ``line`` (where the frame starts) and
+        ``boundary``.
+
+    Raises
+    ------
+    InputError
+        For an unreadable, binary or malformed file, a missing radius column and no map, an
+        unknown column or atom type, non-numeric or non-finite fields, zero atoms, a 3D dump
+        (z not constant), ... naming the file, frame and line.
+    """
+    radius_map = _check_radius_options(radius_column, radius_map)
+    choice(truncated, "truncated", TRUNCATED.choices)
+    choice(backend, "backend", BACKEND.choices)
+    wanted = FrameSelection(frames)
+    # options are checked now; the file is opened on the first frame asked for
+    return _read_lammps_dump(os.fspath(path), radius_column, radius_map, wanted, length_unit, truncated, backend)
+
+
+def _read_lammps_dump(name, radius_column, radius_map, wanted, length_unit, truncated, backend):
+    with Lines(name) as lines:
+        if lines.empty:
+            raise InputError(f"{name} is empty; expected a LAMMPS dump")
+        mda = _MDAReader(name) if backend == "mdanalysis" else None
+        policy = [truncated]
+
+        def scan(full: bool):
+            lines.seek(0, 0)
+            stream = _complete(_lammps_frames(lines, parse=full and mda is None), policy[0], name)
+            policy[0] = "quiet"  # a truncated last frame is told once
+            for frame, body in stream:
+                yield (frame.offset, frame.line, frame.units, frame.index), (frame, body)
+
+        def at(mark):
+            offset, line, units, index = mark
+            lines.seek(offset, line - 1)
+            return next(_lammps_frames(lines, parse=mda is None, units=units, index=index))
+
+        try:
+            for _, (frame, body) in selected(wanted, scan, at):
+                yield _lammps_packing(name, frame, body, radius_column, radius_map, length_unit, mda)
+        finally:
+            if mda is not None:
+                mda.close()
+
+
+def _complete(stream, truncated: str, name: str):
+    """The frames of `stream`, ending at a truncated last frame as `truncated` says."""
+    try:
+        yield from stream
+    except _Truncated as cut:
+        f = cut.frame
+        where = Provenance(file=name, frame=f.index, timestep=f.timestep).where(f.line)
+        msg = f"{where}the last frame is truncated ({cut.reason})"
+        if truncated == "error":
+            raise InputError(msg) from None
+        if truncated == "warn":
+            warnings.warn(msg + "; skipped it", TruncatedFrameWarning, stacklevel=3)
+
+
+def _check_radius_options(radius_column, radius_map):
+    if radius_column is not None and radius_map is not None:
+        raise InputError("give either radius_column or radius_map, not both")
+    if radius_column is not None and not (isinstance(radius_column, str) and radius_column):
+        raise InputError(f"radius_column must be a column name, got {radius_column!r}")
+    if radius_map is None:
+        return None
+    try:
+        items = dict(radius_map).items()
+    except (TypeError, ValueError):
+        raise InputError(f"radius_map must map atom types to radii, got {radius_map!r}") from None
+    out = {}
+    for t, r in items:
+        if not (isinstance(t, (int, np.integer)) and not isinstance(t, bool)):
+            raise InputError(f"radius_map type {t!r} is not an integer atom type")
+        if not (isinstance(r, (int, float, np.floating, np.integer)) and math.isfinite(r) and r > 0):
+            raise InputError(f"radius_map radius {r!r} for type {t} must be a finite number > 0")
+        out[int(t)] = float(r)
+    if not out:
+        raise InputError("radius_map is empty; expected at least one TYPE=RADIUS")
+    return out
+
+
+def parse_radius_map(text: str) -> dict[int, float]:
+    """``'1=43,2=29'`` -> ``{1: 43.0, 2: 29.0}`` (command-line text of `radius_map`)."""
+    out = {}
+    for item in text.split(","):
+        t, sep, r = item.partition("=")
+        try:
+            if not sep:
+                raise ValueError
+            out[int(t)] = float(r)
+        except ValueError:
+            raise InputError(f"radius map {text!r}; expected TYPE=RADIUS,... e.g. '1=43,2=29'") from None
+    return _check_radius_options(None, out)
+
+
+def _lammps_packing(name, frame: _Frame, body, radius_column, radius_map, length_unit, mda) -> Packing:
+    cols = frame.columns
+    src = Provenance(file=name, frame=frame.index, timestep=frame.timestep)
+    here = src.where(frame.atoms_line - 1)
+    col = {c: i for i, c in enumerate(cols)}
+    if len(col) != len(cols):
+        dup = next(c for c in cols if cols.count(c) > 1)
+        raise InputError(f"{here}column {dup!r} appears twice in 'ITEM: ATOMS {' '.join(cols)}'")
+    coords = next((c for c in _COORDINATES if c[0] in col and c[1] in col), None)
+    if coords is None:
+        raise InputError(
+            f"{here}no coordinate columns in 'ITEM: ATOMS {' '.join(cols)}'; expected x y, xs ys, xu yu or xsu ysu"
+        )
+    if radius_map is not None:
+        if "type" not in col:
+            raise InputError(f"{here}radius_map needs a 'type' column; the columns are {' '.join(cols)}")
+        rcol = None
+    elif radius_column is not None:
+        if radius_column not in col:
+            raise InputError(
+                f"{here}unknown radius column {radius_column!r}; the columns are {' '.join(cols)}"
+            )
+        rcol = radius_column
+    elif "radius" in col:
+        rcol = "radius"
+    elif "diameter" in col:
+        rcol = "diameter"
+    else:
+        raise InputError(
+            f"{here}no 'radius' or 'diameter' column (columns: {' '.join(cols)}); "
+            "give a radius column (--radius-column NAME) or a type->radius map (--radius-map TYPE=R,...)"
+        )
+    needed = [coords[0], coords[1]] + [c for c in ("id", "type", coords[2]) if c in col]
+    if rcol is not None:
+        needed.append(rcol)
+    needed = list(dict.fromkeys(needed))
+    n = frame.n_atoms
+    if mda is not None:
+        data = mda.frame(frame, needed, here)
+    else:
+        data = _parse_columns(body, [col[c] for c in needed], needed, len(cols), frame, src)
+    ids = data["id"] if "id" in data else np.arange(1, n + 1, dtype=np.float64)
+    for what in ("id", "type"):
+        if what in data:
+            v = data[what]
+            bad = not_integers(v)
+            if bad.size:
+                raise InputError(f"{src.where(_atom_line(frame, bad[0], ids, mda))}{integer_problem(what, v[bad[0]])}")
+    order = np.argsort(ids, kind="stable")
+    data = {k: v[order] for k, v in data.items()}
+    ids = ids[order]
+    types = data["type"] if "type" in data else np.ones(n)
+    lo, hi = frame.bounds[:, 0], frame.bounds[:, 1]
+    xy = np.column_stack((data[coords[0]], data[coords[1]]))
+    if coords[0].startswith("xs"):
+        xy = lo[:2] + xy * (hi[:2] - lo[:2])
+    if rcol is None:
+        known = np.array(sorted(radius_map))
+        tint = types.astype(np.int64)
+        missing = np.setdiff1d(np.unique(tint), known)
+        if missing.size:
+            raise InputError(
+                f"{here}atom type {missing[0]} is not in the radius map (types {', '.join(map(str, known))})"
+            )
+        radii = np.array([radius_map[t] for t in known])[np.searchsorted(known, tint)]
+    else:
+        radii = data[rcol] / 2.0 if rcol == "diameter" else data[rcol]
+        bad = np.flatnonzero(~(radii > 0))
+        if bad.size:
+            i = order[bad[0]]
+            raise InputError(
+                f"{src.where(_atom_line(frame, i, None, mda))}{rcol} {float(data[rcol][bad[0]])!r} of atom id {int(ids[bad[0]])}; expected > 0"
+            )
+    if coords[2] in data:
+        z = data[coords[2]]
+        if coords[2].startswith("zs"):
+            z = lo[2] + z * (hi[2] - lo[2])
+        check_2d(z, radii, here, what="dump", each="atom")
+    flags = frame.flags or ("pp", "pp", "pp")
+    periodic = tuple(flags[a] == "pp" for a in range(2))
+    for a in range(2):
+        if "p" in flags[a] and flags[a] != "pp":
+            raise InputError(f"{here}boundary flags {flags[a]!r} on {'xy'[a]}: periodic must be 'pp' on both sides")
+    box_lo, box_hi = lo[:2].copy(), hi[:2].copy()
+    for a in range(2):
+        if periodic[a]:
+            continue
+        # shrink-wrapped faces follow the atoms: widen them to contain every disk
+        if flags[a][0] in "sm":
+            box_lo[a] = min(box_lo[a], float(np.min(xy[:, a] - radii)))
+        if flags[a][1] in "sm":
+            box_hi[a] = max(box_hi[a], float(np.max(xy[:, a] + radii)))
+    unit = length_unit
+    if unit is None and frame.units is not None:
+        unit = LAMMPS_LENGTH_UNITS.get(frame.units.lower(), frame.units)
+    source = Provenance(file=name, format="lammps", frame=frame.index, timestep=frame.timestep, line=frame.line,
+                        length_unit=unit, boundary=" ".join(frame.flags) if frame.flags else None)
+    return Packing(
+        positions=xy,
+        radii=radii,
+        types=types.astype(np.int64),
+        ids=ids.astype(np.int64),
+        box=Box(tuple(box_lo), tuple(box_hi), periodic),
+        timestep=frame.timestep,
+        source=source,
+    )
+
+
+def _atom_line(frame: _Frame, i, ids, mda) -> int | None:
+    """File line of the i-th atom line of the frame (None for the MDAnalysis backend: sorted)."""
+    return None if mda is not None else frame.atoms_line + int(i)
+
+
+_ROW = re.compile(r"row (\d+)")
+
+
+def _parse_columns(body, usecols, names, n_cols, frame: _Frame, src) -> dict[str, np.ndarray]:
+    """Parse the needed columns of the atom lines as float64 (line-exact messages).
+
+    Every atom line must have as many fields as 'ITEM: ATOMS' names columns: when every column
+    is needed, loadtxt checks it itself (and is faster without `usecols`); otherwise the fields
+    are counted.
+    """
+    every = sorted(usecols) == list(range(n_cols))
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            if every:
+                arr = np.loadtxt(body, dtype=np.float64, comments=None, ndmin=2)[:, usecols]
+            else:
+                arr = np.loadtxt(body, usecols=usecols, dtype=np.float64, comments=None, ndmin=2)
+                if sum(map(len, map(bytes.split, body))) != len(body) * n_cols:
+                    raise ValueError("a row has the wrong number of fields")
+    except ValueError as exc:
+        item = next((k for k, b in enumerate(body) if b.startswith(b"ITEM:")), None)
+        if item is not None:
+            raise InputError(
+                f"{src.where(frame.atoms_line + item)}the frame has {item} atom lines but "
+                f"'ITEM: NUMBER OF ATOMS' says {len(body)}"
+            ) from None
+        row = _first_bad_row(body, usecols, n_cols)  # exact; loadtxt's row may be a later one
+        if row is None:
+            m = _ROW.search(str(exc))
+            row = int(m.group(1)) if m and 0 <= int(m.group(1)) < len(body) else None
+        text = body[row].decode("ascii", "replace").strip() if row is not None else ""
+        line = frame.atoms_line + row if row is not None else None
+        raise InputError(
+            f"{src.where(line)}atom line {clip(text)!r}: {_field_problem(text, usecols, names, n_cols)}"
+        ) from None
+    finite(arr, names, lambda row: frame.atoms_line + row, src)
+    return {name: arr[:, k] for k, name in enumerate(names)}
+
+
+def _first_bad_row(body, usecols, n_cols):
+    for k, b in enumerate(body):
+        words = b.split()
+        if len(words) != n_cols:
+            return k
+        for c in usecols:
+            try:
+                float(words[c])
+            except ValueError:
+                return k
+    return None
+
+
+def _field_problem(text: str, usecols, names, n_cols: int) -> str:
+    words = text.split()
+    if len(words) != n_cols:
+        return f"has {len(words)} fields; 'ITEM: ATOMS' names {n_cols}"
+    for c, name in zip(usecols, names):
+        try:
+            float(words[c])
+        except ValueError:
+            return f"{name} is {clip(words[c], 30)!r}; expected a number"
+    return "cannot be parsed as numbers"
+
+
+class _MDAReader:
+    """The per-atom columns of a frame through MDAnalysis' LAMMPSDUMP reader."""
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+        self.reader = None
+        self.columns = None
+
+    def frame(self, frame: _Frame, needed: list[str], here: str) -> dict[str, np.ndarray]:
+        from MDAnalysis.coordinates.LAMMPS import DumpReader
+
+        if "id" not in needed:
+            raise InputError(f"{here}backend='mdanalysis' needs an 'id' column (it sorts atoms by id); use backend='native'")
+        if self.reader is None or self.columns != needed:
+            self.close()
+            try:
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore")
+                    self.reader = DumpReader(self.name, additional_columns=list(needed))
+            except (ValueError, IndexError) as exc:
+                raise InputError(f"{here}MDAnalysis cannot read this dump: {exc}") from None
+            self.columns = needed
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                ts = self.reader[frame.index]
+        except ValueError as exc:
+            if "convention" in str(exc):
+                raise InputError(
+                    f"{here}the coordinate columns differ from the first frame's, which MDAnalysis' reader refuses; use backend='native'"
+                ) from None
+            if "changed" in str(exc):
+                raise InputError(
+                    f"{here}the atom count changes between frames, which MDAnalysis' reader refuses; use backend='native'"
+                ) from None
+            raise InputError(f"{here}MDAnalysis cannot read this frame: {exc}") from None
+        except IndexError as exc:
+            raise InputError(
+                f"{here}MDAnalysis cannot read this frame ({exc}): its reader assumes the same atom count in "
+                "every frame; use backend='native'"
+            ) from None
+        if ts.data["step"] != frame.timestep or ts.n_atoms != frame.n_atoms:
+            raise InputError(
+                f"{here}MDAnalysis' frame {frame.index} is timestep {ts.data['step']} with {ts.n_atoms} atoms; "
+                "the frames are not aligned (a changing atom count?); use backend='native'"
+            )
+        data = {c: np.array(ts.data[c], dtype=np.float64) for c in needed}
+        bad = [c for c in needed if not np.all(np.isfinite(data[c]))]
+        if bad:
+            raise InputError(f"{here}column {bad[0]} has a non-finite value; expected finite numbers")
+        return data
+
+    def close(self) -> None:
+        if self.reader is not None:
+            self.reader.close()
+            self.reader = None
+
+
+
+
+RADIUS_COLUMN = Option("radius_column", None, "dump column holding radii (default: radius, else diameter halved)",
+                       metavar="NAME", group="radius")
+RADIUS_MAP = Option("radius_map", None, "radius of each atom type, for dumps without a radius column, e.g. "
+                    "1=0.43,2=0.29", metavar="TYPE=R,...", parse=parse_radius_map, group="radius",
+                    to_json=lambda m: {str(k): v for k, v in (m or {}).items()} or None)
+TRUNCATED = Option("truncated", "warn", "a truncated last frame: skip it with a warning, or refuse the file",
+                   choices=("warn", "error"), flag=False, ignored_elsewhere=True)
+BACKEND = Option("backend", "native", "LAMMPS dump parser: granopack's NumPy reader (default) or MDAnalysis' "
+                 "LAMMPSDUMP reader (slower; needs the same atom count and coordinate columns in every frame)",
+                 choices=("native", "mdanalysis"))
+
+FORMAT = Format(name="lammps", description="LAMMPS dumps", read=read_lammps_dump,
+                sniff=lambda line: line.startswith(b"ITEM:"),
+                options=(RADIUS_COLUMN, RADIUS_MAP, TRUNCATED, BACKEND))
