@@ -19,7 +19,7 @@ from hypothesis import strategies as st
 
 from granopack import InputError
 from granopack.campaign import ENGINE_FIELDS, load
-from granopack.io import Packing, TruncatedFrameWarning, read_lammps_dump, read_plain
+from granopack.io import Packing, TruncatedFrameWarning, read_lammps_dump, read_packings, read_plain
 
 EXAMPLES = int(os.environ.get("GRANOPACK_FUZZ_EXAMPLES", "500"))
 FUZZ = settings(max_examples=EXAMPLES, deadline=None, suppress_health_check=[HealthCheck.too_slow], database=None)
@@ -51,6 +51,14 @@ ITEM: ATOMS id type xs ys zs diameter
 1 1 0.25 0.25 0.5 2.0
 2 2 0.75 0.25 0.5 1.0
 3 1 0.25 0.75 0.5 2.0
+"""
+
+YADE = """#format id_x_y_z_r_matId
+# cell 4 4 1
+0 1 1 0 1 1
+1 3 1 0 1 2
+2 5 3 0 1 1
+3 3 -1 0 1 2
 """
 
 PLAIN = """# frames of an experiment
@@ -181,6 +189,14 @@ def test_fuzz_the_experimental_table_reader(data, frames):
     path = SCRATCH / "fuzz.txt"
     path.write_bytes(data)
     read_all(read_plain, path, frames=frames)
+
+
+@FUZZ
+@given(data=inputs(YADE) | inputs(DUMP) | inputs(PLAIN), frames=FRAMES)
+def test_fuzz_the_format_sniffing_and_yade_reader(data, frames):
+    path = SCRATCH / "fuzz.any"
+    path.write_bytes(data)
+    read_all(read_packings, path, frames=frames)
 
 
 # ---- the campaign parser: mutated text, and generated documents of the right shape and wrong values
