@@ -14,7 +14,6 @@ from .box import Box
 from .errors import InputError
 
 
-
 def bidisperse_disks(
     n: int,
     phi: float,

@@ -1,7 +1,7 @@
 """Which frames of a file to read: one selection helper for every multi-frame format."""
 from __future__ import annotations
 
-from typing import Any, Callable, Hashable, Iterator
+from typing import Any, Callable, Iterator
 
 import numpy as np
 
@@ -48,7 +48,7 @@ class FrameSelection:
         return self._stop is not None and k >= self._stop - 1
 
 
-def selected(frames: FrameSelection, scan: Callable[[bool], Iterator[tuple[Hashable, Any]]],
+def selected(frames: FrameSelection, scan: Callable[[bool], Iterator[tuple[Any, Any]]],
              at: Callable[[Any], Any]) -> Iterator[tuple[int, Any]]:
     """The selected frames of one file as ``(index in the file, data)``, in the selection's order.
 

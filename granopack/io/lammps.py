@@ -29,7 +29,7 @@ from ..errors import InputError
 from .frames import FrameSelection, selected
 from .packing import Packing, Provenance
 from .registry import Format, Option
-from .text import Lines, check_2d, clip, finite, integer_problem, not_integers, parse_int
+from .text import Lines, check_2d, clip, finite, ints, parse_int
 
 __all__ = ["TruncatedFrameWarning", "read_lammps_dump", "parse_radius_map", "FORMAT"]
 
@@ -368,10 +368,7 @@ def _lammps_packing(name, frame: _Frame, body, radius_column, radius_map, length
     ids = data["id"] if "id" in data else np.arange(1, n + 1, dtype=np.float64)
     for what in ("id", "type"):
         if what in data:
-            v = data[what]
-            bad = not_integers(v)
-            if bad.size:
-                raise InputError(f"{src.where(_atom_line(frame, bad[0], ids, mda))}{integer_problem(what, v[bad[0]])}")
+            ints(data[what], what, src, lambda k: _atom_line(frame, k, mda))
     order = np.argsort(ids, kind="stable")
     data = {k: v[order] for k, v in data.items()}
     ids = ids[order]
@@ -395,7 +392,7 @@ def _lammps_packing(name, frame: _Frame, body, radius_column, radius_map, length
         if bad.size:
             i = order[bad[0]]
             raise InputError(
-                f"{src.where(_atom_line(frame, i, None, mda))}{rcol} {float(data[rcol][bad[0]])!r} of atom id {int(ids[bad[0]])}; expected > 0"
+                f"{src.where(_atom_line(frame, i, mda))}{rcol} {float(data[rcol][bad[0]])!r} of atom id {int(ids[bad[0]])}; expected > 0"
             )
     if coords[2] in data:
         z = data[coords[2]]
@@ -432,7 +429,7 @@ def _lammps_packing(name, frame: _Frame, body, radius_column, radius_map, length
     )
 
 
-def _atom_line(frame: _Frame, i, ids, mda) -> int | None:
+def _atom_line(frame: _Frame, i, mda) -> int | None:
     """File line of the i-th atom line of the frame (None for the MDAnalysis backend: sorted)."""
     return None if mda is not None else frame.atoms_line + int(i)
 

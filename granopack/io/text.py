@@ -163,12 +163,12 @@ def finite(arr: np.ndarray, cols: Sequence[str], line_of: Callable[[int], int | 
         raise InputError(f"{src.where(line_of(k))}{cols[c]} is {float(arr[k, c])!r}; expected a finite number")
 
 
-def not_integers(values: np.ndarray) -> np.ndarray:
+def _not_integers(values: np.ndarray) -> np.ndarray:
     """Indices of the values that are not exact integers (fractional, or not below 2**53)."""
     return np.flatnonzero((values != np.round(values)) | ~(np.abs(values) < MAX_EXACT))
 
 
-def integer_problem(what: str, value) -> str:
+def _integer_problem(what: str, value) -> str:
     """Why `value` (read as float64) is no usable integer."""
     value = float(value)
     if value == round(value):
@@ -178,9 +178,9 @@ def integer_problem(what: str, value) -> str:
 
 def ints(values: np.ndarray, what: str, src: Provenance, line_of: Callable[[int], int | None] = lambda k: None) -> np.ndarray:
     """Float64 `values` that must be exact integers -> int64 (the message names the first that is not)."""
-    bad = not_integers(values)
+    bad = _not_integers(values)
     if bad.size:
-        raise InputError(f"{src.where(line_of(int(bad[0])))}{integer_problem(what, values[bad[0]])}")
+        raise InputError(f"{src.where(line_of(int(bad[0])))}{_integer_problem(what, values[bad[0]])}")
     return values.astype(np.int64)
 
 
