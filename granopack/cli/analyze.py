@@ -9,8 +9,9 @@ import warnings
 
 from ..errors import InputError
 from ..io import format_names, formats, options, read_packings
-from ..stats import analyze, parse_region
 from ..io.frames import frames_text
+from ..io.registry import options_json
+from ..stats import analyze, parse_region
 from ._common import add_json_flag, number, print_json, print_table
 
 #: Table labels of the summary keys, in order.
@@ -27,9 +28,10 @@ LABELS = {
 
 def add_parser(sub) -> None:
     kinds = [f.description for f in formats()]
+    listed = " or ".join(filter(None, (", ".join(kinds[:-1]), kinds[-1])))
     p = sub.add_parser(
         "analyze",
-        help=f"measure local area fractions and gaps of packings in {', '.join(kinds[:-1])} or {kinds[-1]}",
+        help=f"measure local area fractions and gaps of packings in {listed}",
         description=f"Read packings frame by frame ({'; '.join(kinds)}; optionally gzip-compressed), build their "
         "Laguerre tessellations and pool phi_i = pi r_i^2 / V_i, the edge-to-edge gaps s and the neighbour counts "
         "over all frames of all files. Prints phi_mean, phi_var (population variance), s_mean/r_S, s_std/r_S "
@@ -154,11 +156,7 @@ def run(args: argparse.Namespace) -> int:
         from ..store import write_analysis
 
         parameters = {"inputs": list(args.inputs), "format": args.format,
-                      "region": None if args.region is None else str(args.region)}
-        for opt in options():
-            if opt.flag:
-                value = getattr(args, opt.name)
-                parameters[opt.name] = value if opt.to_json is None else opt.to_json(value)
+                      "region": None if args.region is None else str(args.region), **options_json(_reader_options(args))}
         write_analysis(args.output, pooled, parameters=parameters, hashes=hashes)
     if args.plot is not None:
         write_plots(pooled, args.plot, bins=args.bins)

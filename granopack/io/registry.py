@@ -23,7 +23,8 @@ from .frames import FrameSelection, frames_text, parse_frames
 from .packing import Packing
 from .text import Lines
 
-__all__ = ["Format", "Option", "register", "formats", "format_names", "options", "detect_format", "read_packings"]
+__all__ = ["Format", "Option", "register", "formats", "format_names", "options", "options_json", "detect_format",
+           "read_packings"]
 
 _NAME = Alphabet("lowercase letters, digits and -", r"a-z0-9\-", "a-z", 32)
 
@@ -145,6 +146,12 @@ def options() -> tuple[Option, ...]:
         for o in f.options:
             out.setdefault(o.name, o)
     return tuple(out.values())
+
+
+def options_json(values: dict[str, Any]) -> dict[str, Any]:
+    """Reader option values as ``granopack analyze -o`` records them in the HDF5 ``parameters``."""
+    declared = {o.name: o for o in options()}
+    return {k: v if declared[k].to_json is None else declared[k].to_json(v) for k, v in values.items()}
 
 
 def detect_format(path) -> str:
