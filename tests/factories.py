@@ -117,6 +117,22 @@ run {steps}
 """
 
 
+def write_lammps_data(path: Path, pos, rad, box, *, title: str) -> float:
+    """A LAMMPS ``atom_style sphere`` data file of disks at z = 0 in the square `box` (type 1 for
+    the larger radius, 2 for the smaller, density 1); returns the box length."""
+    length = float(box.lengths[0])
+    small = float(np.min(rad))
+    rows = "".join(
+        f"{i + 1} {1 if r > small else 2} {2 * float(r)!r} 1.0 {float(x)!r} {float(y)!r} 0.0\n"
+        for i, ((x, y), r) in enumerate(zip(pos, rad))
+    )
+    path.write_text(
+        f"{title}\n\n{len(rad)} atoms\n2 atom types\n0 {length!r} xlo xhi\n"
+        f"0 {length!r} ylo yhi\n-0.5 0.5 zlo zhi\n\nAtoms # sphere\n\n{rows}"
+    )
+    return length
+
+
 def lammps_moving_dump(tmp_path: Path, *, n=300, phi=0.72, seed=1, columns="id type x y z radius c_vor[1]",
                        every=40, steps=120, boundary="p p p", radii=(0.43, 0.29), dump_file="moving.dump",
                        modify=""):
@@ -130,15 +146,7 @@ def lammps_moving_dump(tmp_path: Path, *, n=300, phi=0.72, seed=1, columns="id t
     from granopack.synthetic import bidisperse_disks
 
     pos, rad, box = bidisperse_disks(n, phi, seed=seed, radii=radii, periodic=boundary.startswith("p"))
-    length = float(box.lengths[0])
-    rows = "".join(
-        f"{i + 1} {1 if r > min(radii) else 2} {2 * float(r)!r} 1.0 {float(x)!r} {float(y)!r} 0.0\n"
-        for i, ((x, y), r) in enumerate(zip(pos, rad))
-    )
-    (tmp_path / "data.in").write_text(
-        f"granopack test\n\n{len(rad)} atoms\n2 atom types\n0 {length!r} xlo xhi\n"
-        f"0 {length!r} ylo yhi\n-0.5 0.5 zlo zhi\n\nAtoms # sphere\n\n{rows}"
-    )
+    length = write_lammps_data(tmp_path / "data.in", pos, rad, box, title="granopack test")
     script = LAMMPS_MOVING.format(boundary=boundary, cutoff=max(10.0, length / 4), seed=seed, every=every,
                                   steps=steps, columns=columns, dump_file=dump_file, modify=modify)
     (tmp_path / "in.moving").write_text(script)

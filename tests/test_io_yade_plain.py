@@ -56,18 +56,20 @@ def test_yade_without_cell_is_bounded_by_the_disks(tmp_path):
     np.testing.assert_array_equal(p.ids, [0, 1])
 
 
-def test_yade_errors(tmp_path):
-    cases = {
-        "#format x_y_q\n1 2 3\n": r"line 1: format 'x_y_q'; expected column names",
-        "#format x_y_z_r\n# cell 4 -1\n1 1 0 1\n": r"line 2: cell '4 -1'; expected two or three positive lengths",
-        "#format x_y_z_r\n1 1 0 1\n2 2 0\n": r"frame 0, line 3: row '2 2 0' has 3 fields; expected 4 \(x y z r\)",
-        "#format x_y_z_r\n1 1 0 1\n2 2 1.5 1\n": r"z ranges from 0.0 to 1.5: a 3D packing",
-        "#format x_y_z_r\n": r"no particles",
-        "#format x_y_z_r\n1 1 0 1\n1 1 0 x\n": r"line 3: r is 'x'; expected a number",
-    }
-    for k, (text, message) in enumerate(cases.items()):
-        with pytest.raises(InputError, match=message):
-            list(read_yade_text(write_text(tmp_path / f"e{k}.txt", text)))
+YADE_ERRORS = {
+    "#format x_y_q\n1 2 3\n": r"line 1: format 'x_y_q'; expected column names",
+    "#format x_y_z_r\n# cell 4 -1\n1 1 0 1\n": r"line 2: cell '4 -1'; expected two or three positive lengths",
+    "#format x_y_z_r\n1 1 0 1\n2 2 0\n": r"frame 0, line 3: row '2 2 0' has 3 fields; expected 4 \(x y z r\)",
+    "#format x_y_z_r\n1 1 0 1\n2 2 1.5 1\n": r"z ranges from 0.0 to 1.5: a 3D packing",
+    "#format x_y_z_r\n": r"no particles",
+    "#format x_y_z_r\n1 1 0 1\n1 1 0 x\n": r"line 3: r is 'x'; expected a number",
+}
+
+
+@pytest.mark.parametrize("text, message", YADE_ERRORS.items())
+def test_yade_errors(tmp_path, text, message):
+    with pytest.raises(InputError, match=message):
+        list(read_yade_text(write_text(tmp_path / "e.txt", text)))
 
 
 def test_plain_csv_frames_in_a_bounded_box():
@@ -97,19 +99,21 @@ def test_plain_whitespace_without_header_and_with_diameter(tmp_path):
     np.testing.assert_array_equal(p.radii, [1.0, 0.5])
 
 
-def test_plain_errors(tmp_path):
-    cases = {
-        "frame,x,y,q\n1,1,1,1\n": r"line 1: unknown column 'q'",
-        "frame x y\n1 1 1\n": r"line 1: the columns frame x y have no r, radius or diameter",
-        "1 1 1 1\n2 1 1 1\n1 2 2 1\n": r"line 3: frame 1 again; expected the rows of each frame together",
-        "1 1 1 1\n1 2 2 -1\n": r"frame 0 \(timestep 1\), line 2: radius -1.0; expected > 0",
-        "1 1 1 1\n1 2 nan 1\n": r"line 2: y is nan; expected a finite number",
-        "# nothing\n": r"no particles",
-        "1.5 1 1 1\n": r"frame 1.5 is not an integer",
-    }
-    for k, (text, message) in enumerate(cases.items()):
-        with pytest.raises(InputError, match=message):
-            list(read_plain(write_text(tmp_path / f"e{k}.txt", text)))
+PLAIN_ERRORS = {
+    "frame,x,y,q\n1,1,1,1\n": r"line 1: unknown column 'q'",
+    "frame x y\n1 1 1\n": r"line 1: the columns frame x y have no r, radius or diameter",
+    "1 1 1 1\n2 1 1 1\n1 2 2 1\n": r"line 3: frame 1 again; expected the rows of each frame together",
+    "1 1 1 1\n1 2 2 -1\n": r"frame 0 \(timestep 1\), line 2: radius -1.0; expected > 0",
+    "1 1 1 1\n1 2 nan 1\n": r"line 2: y is nan; expected a finite number",
+    "# nothing\n": r"no particles",
+    "1.5 1 1 1\n": r"frame 1.5 is not an integer",
+}
+
+
+@pytest.mark.parametrize("text, message", PLAIN_ERRORS.items())
+def test_plain_errors(tmp_path, text, message):
+    with pytest.raises(InputError, match=message):
+        list(read_plain(write_text(tmp_path / "e.txt", text)))
 
 
 def test_read_packings_rejects_lammps_options_for_other_formats():

@@ -8,6 +8,8 @@ import pytest
 from granopack import Box, laguerre
 from granopack.synthetic import bidisperse_disks
 
+from factories import write_lammps_data
+
 LAMMPS_INPUT = """\
 units lj
 dimension 2
@@ -28,15 +30,7 @@ run 0
 @pytest.mark.parametrize("seed, workers", [(1, 1), (2, 2)])
 def test_areas_and_neighbour_counts_match_lammps_voronoi(tmp_path, seed, workers):
     pos, rad, box = bidisperse_disks(600, 0.74, seed=seed, radii=(0.43, 0.29))
-    length = float(box.lengths[0])
-    rows = "".join(
-        f"{i + 1} {1 if r > 0.3 else 2} {2 * float(r)!r} 1.0 {float(x)!r} {float(y)!r} 0.0\n"
-        for i, ((x, y), r) in enumerate(zip(pos, rad))
-    )
-    (tmp_path / "data.in").write_text(
-        f"granopack oracle\n\n{len(rad)} atoms\n2 atom types\n0 {length!r} xlo xhi\n"
-        f"0 {length!r} ylo yhi\n-0.5 0.5 zlo zhi\n\nAtoms # sphere\n\n{rows}"
-    )
+    length = write_lammps_data(tmp_path / "data.in", pos, rad, box, title="granopack oracle")
     (tmp_path / "in.vor").write_text(LAMMPS_INPUT)
     subprocess.run(["lmp", "-in", "in.vor", "-log", "none", "-screen", "none"], cwd=tmp_path, check=True, timeout=120)
     ref = np.loadtxt(tmp_path / "vor.dump", skiprows=9)
