@@ -66,11 +66,6 @@ YADE_ERRORS = {
 }
 
 
-@pytest.mark.parametrize("text, message", YADE_ERRORS.items())
-def test_yade_errors(tmp_path, text, message):
-    with pytest.raises(InputError, match=message):
-        list(read_yade_text(write_text(tmp_path / "e.txt", text)))
-
 
 def test_plain_csv_frames_in_a_bounded_box():
     frames = list(read_plain(EXPERIMENT_CSV, length_unit="mm"))
@@ -110,10 +105,12 @@ PLAIN_ERRORS = {
 }
 
 
-@pytest.mark.parametrize("text, message", PLAIN_ERRORS.items())
-def test_plain_errors(tmp_path, text, message):
+
+@pytest.mark.parametrize("reader, text, message", [(read_yade_text, *case) for case in YADE_ERRORS.items()]
+                         + [(read_plain, *case) for case in PLAIN_ERRORS.items()])
+def test_reader_errors_name_the_line_and_what_was_expected(tmp_path, reader, text, message):
     with pytest.raises(InputError, match=message):
-        list(read_plain(write_text(tmp_path / "e.txt", text)))
+        list(reader(write_text(tmp_path / "e.txt", text)))
 
 
 def test_read_packings_rejects_lammps_options_for_other_formats():
