@@ -172,7 +172,9 @@ def compare_runs(pooled, source: str, *, radii=None, weights=None, samples: int 
         raise InputError("--weights needs --radii")
     runs, per_family = [], {}
     measured_points = ([], [], [])
-    for r, (src, n_frames, (k0, k1), (p0, p1), r_small) in enumerate(_run_slices(pooled)):
+    for r, run in enumerate(pooled.runs()):
+        src, n_frames, r_small = pooled.frames[run.frames[0]].source.file, len(run.frames), run.r_small
+        (k0, k1), (p0, p1) = run.particles, run.pairs
         where = f"{source}: run {r} ({src})"
         phi = pooled.phi[k0:k1]
         gaps = pooled.gaps[p0:p1]
@@ -221,19 +223,6 @@ def compare_runs(pooled, source: str, *, radii=None, weights=None, samples: int 
                             measured=(measured_points[0], measured_points[2]), curves=curves, points=points),
         ]
     return out
-
-
-def _run_slices(pooled):
-    """(source, frames, particle slice, pair slice, r_S) of each run: consecutive frames of one file."""
-    runs = []
-    for f in pooled.frames:
-        key = f.source.file
-        if runs and runs[-1][0] == key:
-            src, n, (k0, _), (p0, _), rs = runs[-1]
-            runs[-1] = (src, n + 1, (k0, f.particles[1]), (p0, f.pairs[1]), min(rs, f.r_small))
-        else:
-            runs.append((key, 1, tuple(f.particles), tuple(f.pairs), f.r_small))
-    return runs
 
 
 # ------------------------------------------------------------------------------ plots

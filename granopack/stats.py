@@ -329,6 +329,26 @@ class FrameInfo:
 
 
 @dataclass(frozen=True)
+class Run:
+    """Consecutive frames of one source file within :class:`PooledStats` (see ``runs()``).
+
+    Attributes
+    ----------
+    frames : tuple of int
+        Indices into ``PooledStats.frames``.
+    particles, pairs : (int, int)
+        ``[start, stop)`` of the run's samples in the pooled particle and pair arrays.
+    r_small : float
+        Smallest radius of the run's frames (length unit).
+    """
+
+    frames: tuple[int, ...]
+    particles: tuple[int, int]
+    pairs: tuple[int, int]
+    r_small: float
+
+
+@dataclass(frozen=True)
 class Histogram:
     """A probability density normalised by the total count, split into parts that add up.
 
@@ -394,6 +414,19 @@ class PooledStats(_Moments):
     def n_frames(self) -> int:
         """Number of frames pooled."""
         return len(self.frames)
+
+    def runs(self) -> list["Run"]:
+        """The frames grouped into runs: consecutive frames of the same source file."""
+        groups: list[list[int]] = []
+        last = object()
+        for k, f in enumerate(self.frames):
+            if not groups or f.source.file != last:
+                groups.append([])
+            groups[-1].append(k)
+            last = f.source.file
+        return [Run(tuple(g), (self.frames[g[0]].particles[0], self.frames[g[-1]].particles[1]),
+                    (self.frames[g[0]].pairs[0], self.frames[g[-1]].pairs[1]),
+                    min(self.frames[k].r_small for k in g)) for g in groups]
 
     @property
     def n_particles(self) -> int:

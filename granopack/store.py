@@ -145,19 +145,6 @@ def _unit(kind: str, length_unit: str | None) -> str:
     return "1" if kind == "1" else (length_unit or UNKNOWN_UNIT)
 
 
-def _runs(pooled: PooledStats) -> list[list[int]]:
-    """Frames grouped into runs: consecutive frames of the same source file."""
-    runs: list[list[int]] = []
-    last = object()
-    for k, f in enumerate(pooled.frames):
-        key = f.source.file
-        if not runs or key != last:
-            runs.append([])
-        runs[-1].append(k)
-        last = key
-    return runs
-
-
 def _write(h5, pooled: PooledStats, params_json: str, hashes: dict) -> None:
     h5.attrs["format"] = FORMAT
     h5.attrs["schema_version"] = SCHEMA_VERSION
@@ -171,10 +158,10 @@ def _write(h5, pooled: PooledStats, params_json: str, hashes: dict) -> None:
     summary.attrs["r_small"] = pooled.r_small
     summary.attrs["length_unit"] = unit or UNKNOWN_UNIT
     runs = h5.create_group("runs")
-    for r, members in enumerate(_runs(pooled)):
-        first, last = pooled.frames[members[0]], pooled.frames[members[-1]]
-        k0, k1 = first.particles[0], last.particles[1]
-        p0, p1 = first.pairs[0], last.pairs[1]
+    for r, run in enumerate(pooled.runs()):
+        members = run.frames
+        first = pooled.frames[members[0]]
+        (k0, k1), (p0, p1) = run.particles, run.pairs
         g = runs.create_group(f"{r:04d}")
         src = first.source
         name = src.file
