@@ -31,7 +31,7 @@ def test_yade_export_with_cell_is_periodic_and_folded():
     np.testing.assert_array_equal(p.positions, SQUARE_XY)  # x = 5 -> 1, y = -1 -> 3
     np.testing.assert_array_equal(p.types, [1, 2, 1, 2])
     np.testing.assert_array_equal(p.ids, [0, 1, 2, 3])
-    assert p.source["format"] == "yade" and p.timestep is None
+    assert p.source.format == "yade" and p.timestep is None
     np.testing.assert_allclose(measure(p).phi, math.pi / 4)
     assert detect_format(YADE_CELL) == "yade"
 
@@ -44,7 +44,7 @@ def test_real_yade_export(tmp_path):
     (p,) = read_packings(tmp_path / "out.txt", length_unit="m")
     np.testing.assert_array_equal(p.positions, SQUARE_XY)
     np.testing.assert_array_equal(p.radii, 0.75)
-    assert p.box.periodic == (True, True) and p.source["length_unit"] == "m"
+    assert p.box.periodic == (True, True) and p.source.length_unit == "m"
     np.testing.assert_allclose(laguerre(p.positions, p.radii, p.box).areas, 4.0)
 
 
@@ -56,18 +56,15 @@ def test_yade_without_cell_is_bounded_by_the_disks(tmp_path):
     np.testing.assert_array_equal(p.ids, [0, 1])
 
 
-def test_yade_errors(tmp_path):
-    cases = {
-        "#format x_y_q\n1 2 3\n": r"line 1: format 'x_y_q'; expected column names",
-        "#format x_y_z_r\n# cell 4 -1\n1 1 0 1\n": r"line 2: cell '4 -1'; expected two or three positive lengths",
-        "#format x_y_z_r\n1 1 0 1\n2 2 0\n": r"frame 0, line 3: row '2 2 0' has 3 fields; expected 4 \(x y z r\)",
-        "#format x_y_z_r\n1 1 0 1\n2 2 1.5 1\n": r"z ranges from 0.0 to 1.5: a 3D packing",
-        "#format x_y_z_r\n": r"no particles",
-        "#format x_y_z_r\n1 1 0 1\n1 1 0 x\n": r"line 3: r is 'x'; expected a number",
-    }
-    for k, (text, message) in enumerate(cases.items()):
-        with pytest.raises(InputError, match=message):
-            list(read_yade_text(write_text(tmp_path / f"e{k}.txt", text)))
+YADE_ERRORS = {
+    "#format x_y_q\n1 2 3\n": r"line 1: format 'x_y_q'; expected column names",
+    "#format x_y_z_r\n# cell 4 -1\n1 1 0 1\n": r"line 2: cell '4 -1'; expected two or three positive lengths",
+    "#format x_y_z_r\n1 1 0 1\n2 2 0\n": r"frame 0, line 3: row '2 2 0' has 3 fields; expected 4 \(x y z r\)",
+    "#format x_y_z_r\n1 1 0 1\n2 2 1.5 1\n": r"z ranges from 0.0 to 1.5: a 3D packing",
+    "#format x_y_z_r\n": r"no particles",
+    "#format x_y_z_r\n1 1 0 1\n1 1 0 x\n": r"line 3: r is 'x'; expected a number",
+}
+
 
 
 def test_plain_csv_frames_in_a_bounded_box():
@@ -79,7 +76,7 @@ def test_plain_csv_frames_in_a_bounded_box():
     np.testing.assert_array_equal(a.types, [1, 2, 1])  # by increasing radius
     assert a.box.periodic == (False, False)
     assert a.box.lo == pytest.approx((7.1, 5.7)) and a.box.hi == pytest.approx((20.3, 18.9))
-    assert a.source["length_unit"] == "mm" and a.source["format"] == "plain"
+    assert a.source.length_unit == "mm" and a.source.format == "plain"
     # the cells tile the bounding box
     assert laguerre(a.positions, a.radii, a.box).areas.sum() == pytest.approx(a.box.area)
     assert detect_format(EXPERIMENT_CSV) == "plain"
@@ -97,23 +94,27 @@ def test_plain_whitespace_without_header_and_with_diameter(tmp_path):
     np.testing.assert_array_equal(p.radii, [1.0, 0.5])
 
 
-def test_plain_errors(tmp_path):
-    cases = {
-        "frame,x,y,q\n1,1,1,1\n": r"line 1: unknown column 'q'",
-        "frame x y\n1 1 1\n": r"line 1: the columns frame x y have no r, radius or diameter",
-        "1 1 1 1\n2 1 1 1\n1 2 2 1\n": r"line 3: frame 1 again; expected the rows of each frame together",
-        "1 1 1 1\n1 2 2 -1\n": r"frame 0 \(timestep 1\), line 2: radius -1.0; expected > 0",
-        "1 1 1 1\n1 2 nan 1\n": r"line 2: y is nan; expected a finite number",
-        "# nothing\n": r"no particles",
-        "1.5 1 1 1\n": r"frame 1.5 is not an integer",
-    }
-    for k, (text, message) in enumerate(cases.items()):
-        with pytest.raises(InputError, match=message):
-            list(read_plain(write_text(tmp_path / f"e{k}.txt", text)))
+PLAIN_ERRORS = {
+    "frame,x,y,q\n1,1,1,1\n": r"line 1: unknown column 'q'",
+    "frame x y\n1 1 1\n": r"line 1: the columns frame x y have no r, radius or diameter",
+    "1 1 1 1\n2 1 1 1\n1 2 2 1\n": r"line 3: frame 1 again; expected the rows of each frame together",
+    "1 1 1 1\n1 2 2 -1\n": r"frame 0 \(timestep 1\), line 2: radius -1.0; expected > 0",
+    "1 1 1 1\n1 2 nan 1\n": r"line 2: y is nan; expected a finite number",
+    "# nothing\n": r"no particles",
+    "1.5 1 1 1\n": r"frame 1.5 is not an integer",
+}
+
+
+
+@pytest.mark.parametrize("reader, text, message", [(read_yade_text, *case) for case in YADE_ERRORS.items()]
+                         + [(read_plain, *case) for case in PLAIN_ERRORS.items()])
+def test_reader_errors_name_the_line_and_what_was_expected(tmp_path, reader, text, message):
+    with pytest.raises(InputError, match=message):
+        list(reader(write_text(tmp_path / "e.txt", text)))
 
 
 def test_read_packings_rejects_lammps_options_for_other_formats():
     with pytest.raises(InputError, match="radius_column/radius_map apply to LAMMPS dumps only"):
         list(read_packings(EXPERIMENT_CSV, radius_column="r"))
-    with pytest.raises(InputError, match="format='xyz' is not a valid option. Please choose one of 'auto', 'lammps', 'yade', 'plain'"):
+    with pytest.raises(InputError, match="format 'xyz' is not a valid option. Please choose one of auto, lammps, yade, plain"):
         list(read_packings(EXPERIMENT_CSV, format="xyz"))
