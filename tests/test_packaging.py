@@ -32,3 +32,4 @@ def test_wheel_contains_templates_runners_and_extension(tmp_path):
     assert any(n.startswith("granopack/_regular") and n.endswith(".so") for n in names)
     assert "granopack/cli/__init__.py" in names
     assert "granopack/io/registry.py" in names
+    assert "granopack/scheduling/slurm.py" in names
