@@ -1,9 +1,15 @@
-"""What both engine runners share: the run folder, the process, the log, and the errors.
+"""The one runner skeleton: every engine of :data:`granopack.engines.ENGINES` runs through :func:`run`.
 
-A run happens in one folder and writes nowhere else: the rendered input, the engine's log,
-``final.dump`` (LAMMPS dump format, whatever the engine) and ``parameters.json``. The engine is
-started with an argument list (never through a shell) in its own process group, under a
-wall-clock timeout that kills the whole group.
+A run happens in one folder and writes nowhere else: the rendered input, the engine's output
+and log, ``final.dump`` (LAMMPS dump format, whatever the engine) and ``parameters.json``. The
+engine is started with an argument list (never through a shell) in its own process group, under
+a wall-clock timeout that kills the whole group; its output is searched for the record's failure
+lines, and ``final.dump`` is checked by granopack itself (:func:`verify_packing`).
+
+Everything engine-specific comes from the engine's record (:class:`granopack.engines.Engine`):
+this module names no engine. Imports: ``granopack.engines`` (records, rendering),
+``granopack.contacts`` (the overlap check), ``granopack.io`` (reading ``final.dump`` back),
+``granopack._files``, ``granopack._process``, ``granopack._checks``.
 """
 from __future__ import annotations
 
@@ -18,10 +24,11 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from granopack._process import die_with_parent
-from granopack.engines import GrowthParameters, input_name, render
-from granopack.errors import InputError
+from granopack import _checks
 from granopack._files import atomic_text
+from granopack._process import die_with_parent
+from granopack.engines import ENGINES, Engine, GrowthParameters, lookup, render
+from granopack.errors import InputError
 
 __all__ = [
     "DUMP_NAME",
@@ -32,6 +39,7 @@ __all__ = [
     "RelaxationError",
     "RunResult",
     "find_binary",
+    "run",
     "log_tail",
     "prepare_run_dir",
     "read_markers",
@@ -43,6 +51,12 @@ DUMP_NAME = "final.dump"
 TRAJECTORY_NAME = "traj.dump"
 #: The parameters of the run, as JSON.
 PARAMETERS_NAME = "parameters.json"
+#: The analysis that `granopack run` writes after the run (a failed rerun must not leave the old one).
+ANALYSIS_NAME = "packing.h5"
+
+#: The most MPI ranks of a run, and the longest wall-clock timeout (s).
+MAX_RANKS = 256
+MAX_TIMEOUT_S = 7 * 86400.0
 
 #: Lines of the log carried by an error.
 TAIL_LINES = 25
@@ -54,7 +68,7 @@ class EngineError(RuntimeError):
     Attributes
     ----------
     engine : str
-        ``'lammps'`` or ``'yade'``.
+        The engine's name.
     run_dir : pathlib.Path or None
         The run folder.
     log_path : pathlib.Path or None
@@ -147,6 +161,7 @@ class RunResult:
         return packing
 
 
+#: The Debian package of each binary an engine record names, for the error when it is missing.
 _PACKAGES = {"lmp": "lammps", "yade": "yade", "mpirun": "openmpi-bin"}
 
 
@@ -177,7 +192,8 @@ def prepare_run_dir(run_dir, engine: str, params: GrowthParameters, *, template_
     run_dir : path-like
         Created if missing (with its parents). If it exists it must be a folder; the files
         granopack writes there are replaced, anything else is left alone.
-    engine : {'lammps', 'yade'}
+    engine : str
+        A name in :data:`granopack.engines.ENGINES`.
     params : GrowthParameters
     template_dir : path-like, optional
         The user's template folder, searched first.
@@ -190,18 +206,19 @@ def prepare_run_dir(run_dir, engine: str, params: GrowthParameters, *, template_
         The rendered input inside it.
     """
     if not isinstance(params, GrowthParameters):
-        raise InputError(f"params must be a GrowthParameters, got {type(params).__name__}")
+        raise InputError(f"params must be a GrowthParameters, got {type(params).__name__}", key="params")
     text = render(params, engine, template_dir=template_dir)  # before touching the disk
     folder = Path(os.fspath(run_dir)).absolute()
     if folder.exists() and not folder.is_dir():
         raise InputError(f"run folder {str(folder)!r} exists and is not a directory")
     folder.mkdir(parents=True, exist_ok=True)
-    # packing.h5 is written by `granopack run` after the run: a failed rerun must not leave the old one
-    for name in (DUMP_NAME, TRAJECTORY_NAME, "log.lammps", "lammps.out", "yade.log", PARAMETERS_NAME, "packing.h5"):
+    # the outputs of any engine: a folder reused with another engine keeps no stale log either
+    logs = {name for record in ENGINES.values() for name in (record.output_name, record.log_name)}
+    for name in (DUMP_NAME, TRAJECTORY_NAME, PARAMETERS_NAME, ANALYSIS_NAME, *sorted(logs)):
         stale = folder / name
         if stale.is_symlink() or stale.is_file():
             stale.unlink()
-    input_path = folder / input_name(engine)
+    input_path = folder / ENGINES[engine].input_name
     # atomic (a full disk leaves no half-written input) and never through a link to elsewhere
     atomic_text(input_path, text)
     parameters = json.dumps({"engine": engine, **params.to_dict()}, indent=1, sort_keys=True) + "\n"
@@ -346,7 +363,7 @@ def verify_packing(result: RunResult) -> RunResult:
     EngineFailedError
         When the dump does not hold the requested number of disks.
     """
-    from granopack.engines import area_fraction, max_overlap
+    from granopack.contacts import area_fraction, max_overlap
 
     packing = result.packing()
     p = result.params
@@ -362,3 +379,72 @@ def verify_packing(result: RunResult) -> RunResult:
             **common,
         )
     return dataclasses.replace(result, phi=phi, max_overlap_rs=overlap_rs)
+
+
+def run(engine: str, params: GrowthParameters, run_dir, *, np: int = 1, timeout: float = 600.0,
+        template_dir=None, verify: bool = True, **binaries: str) -> RunResult:
+    """Render `engine`'s input into `run_dir`, run it there, check what it wrote.
+
+    Parameters
+    ----------
+    engine : str
+        A name in :data:`granopack.engines.ENGINES`.
+    params : GrowthParameters
+    run_dir : path-like
+        The run folder, created if missing; the only place written (the input, the engine's
+        output and log, ``final.dump``, ``parameters.json``, ``traj.dump`` if asked for).
+    np : int
+        MPI ranks, 1 ... 256 (default 1, the reproducible choice); more only for an engine
+        whose record ``supports_mpi``.
+    timeout : float
+        Wall-clock limit in seconds, in (0, 604800]; the process group is killed when it is
+        reached.
+    template_dir : path-like, optional
+        The user's template folder, searched before granopack's.
+    verify : bool
+        Read ``final.dump`` back and check Φ and the largest overlap with granopack's own
+        KD-tree (default True).
+    **binaries : str
+        Names or paths replacing the record's binaries (``lmp=``, ``mpirun=``, ``yade=``).
+
+    Returns
+    -------
+    RunResult
+
+    Raises
+    ------
+    InputError
+        Bad arguments (before anything runs or is written).
+    EngineNotFoundError, EngineTimeoutError, EngineFailedError, RelaxationError
+        Subclasses of ``EngineError``, whose message ends with the tail of the log.
+    """
+    record = lookup(engine)
+    np = _checks.integer(np, "np", 1, MAX_RANKS)
+    if np != 1 and not record.supports_mpi:
+        raise InputError(f"np = {np!r}: {record.serial_reason}", key="np")
+    timeout = _checks.number(timeout, "timeout", 0.0, MAX_TIMEOUT_S, lo_open=True)
+    command = record.command(record, np, _finder(record, binaries))  # a missing binary: nothing written yet
+    folder, input_path = prepare_run_dir(run_dir, record.name, params, template_dir=template_dir)
+    output = folder / record.output_name
+    scratch = None if record.scratch_name is None else folder / record.scratch_name
+    if scratch is not None:
+        shutil.rmtree(scratch, ignore_errors=True)
+        scratch.mkdir()
+    env = record.environment(dict(os.environ), scratch) | {"OMP_NUM_THREADS": "1"}
+    try:
+        rc, wall = run_process(command, cwd=folder, log_path=output, timeout=timeout, engine=record.name, env=env)
+    finally:
+        if scratch is not None:
+            shutil.rmtree(scratch, ignore_errors=True)
+    text = output.read_text(encoding="utf-8", errors="replace")
+    report = check_outcome(engine=record.name, params=params, run_dir=folder, log_path=output, rc=rc, text=text,
+                           error_lines=record.failure.findall(text))
+    result = RunResult(record.name, params, folder, input_path, folder / record.log_name, folder / DUMP_NAME,
+                       tuple(command), rc, wall, report)
+    return verify_packing(result) if verify else result
+
+
+def _finder(record: Engine, replacements: dict):
+    """`find(binary)` for `record.command`: the absolute path of the binary or of its replacement."""
+    chosen = {_checks.choice(k, "binary", record.binaries): _checks.string(v, k) for k, v in replacements.items()}
+    return lambda name: find_binary(chosen.get(name, name), record.name)

@@ -9,7 +9,7 @@ import pytest
 
 from granopack.cli import main
 from granopack.cli.run import JSON_KEYS
-from granopack.engines import max_overlap
+from granopack.contacts import max_overlap
 from granopack.io import read_lammps_dump
 from granopack.store import read_analysis
 

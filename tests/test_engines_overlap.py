@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from granopack import Box
-from granopack.engines import area_fraction, max_overlap, overlaps
+from granopack.contacts import area_fraction, max_overlap, overlaps
 from granopack.errors import InputError
 
 

@@ -6,7 +6,7 @@ import pytest
 
 from granopack.engines import GrowthParameters, render
 from granopack.errors import InputError
-from granopack.synthetic import PAPER_RADII, PAPER_WEIGHTS
+from granopack._constants import PAPER_RADII, PAPER_WEIGHTS
 
 INJECTIONS = ["1\nshell rm -rf /", "1; rm -rf /", "$(reboot)", "1 # comment", "${x}", "'1'"]
 

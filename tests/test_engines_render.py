@@ -15,9 +15,8 @@ from pathlib import Path
 import jinja2
 import pytest
 
-from granopack.engines import (
-    GrowthParameters, input_name, render, render_context, template_environment, template_name,
-)
+from granopack._templating import environment
+from granopack.engines import ENGINES, GrowthParameters, render, render_context
 from granopack.errors import InputError
 
 REFS = Path(__file__).with_name("engine_refs")
@@ -79,8 +78,8 @@ def test_yade_script_is_python_that_imports_only_the_standard_library_and_yade()
 
 
 def test_names_of_templates_and_inputs():
-    assert template_name("lammps") == "lammps/in.ls.j2" and input_name("lammps") == "in.ls"
-    assert template_name("yade") == "yade/script.py.j2" and input_name("yade") == "script.py"
+    assert ENGINES["lammps"].template == "lammps/in.ls.j2" and ENGINES["lammps"].input_name == "in.ls"
+    assert ENGINES["yade"].template == "yade/script.py.j2" and ENGINES["yade"].input_name == "script.py"
     with pytest.raises(InputError, match=r"engine 'gromacs' is not a valid option. Please choose one of lammps, yade"):
         render(GrowthParameters(n=1000, phi=0.7), "gromacs")
 
@@ -103,7 +102,7 @@ def test_context_holds_numbers_only():
 
 
 def test_num_filter_refuses_text():
-    env = template_environment()
+    env = environment()
     assert env.from_string("{{ x|num }}").render(x=0.1 + 0.2) == "0.30000000000000004"
     with pytest.raises(TypeError, match="num filter takes a number"):
         env.from_string("{{ x|num }}").render(x="1\nshell rm -rf /")
@@ -150,7 +149,7 @@ def test_template_syntax_error_names_template_and_line(tmp_path):
 
 
 def test_package_loader_refuses_paths_out_of_the_package():
-    env = template_environment()
+    env = environment()
     with pytest.raises(jinja2.TemplateNotFound):
         env.get_template("../engines.py")
     assert {"base_engine.j2", "lammps/in.ls.j2", "yade/script.py.j2"} <= set(env.list_templates())

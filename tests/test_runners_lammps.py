@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 
 from granopack import laguerre
-from granopack.engines import GrowthParameters, max_overlap
+from granopack.contacts import max_overlap
+from granopack.engines import GrowthParameters
 from granopack.runners import (
     EngineFailedError, EngineNotFoundError, EngineTimeoutError, RelaxationError, run_lammps,
 )
@@ -170,10 +171,11 @@ def test_missing_binary_names_the_debian_package(tmp_path, monkeypatch):
 
 
 @pytest.mark.parametrize("kwargs, message", [
-    (dict(np=0), r"np \(MPI ranks\) must be an integer in \[1, 256\], got 0"),
-    (dict(np="2"), r"np \(MPI ranks\) must be an integer"),
-    (dict(timeout=0), r"timeout must be a number of seconds"),
-    (dict(timeout="10; rm"), r"timeout must be a number of seconds"),
+    (dict(np=0), r"np must be in \[1, 256\], got 0"),
+    (dict(np="2"), r"np must be an integer, got '2' \(str\)"),
+    (dict(timeout=0), r"timeout must be in \(0, 604800\], got 0"),
+    (dict(timeout="10; rm"), r"timeout must be a number, got '10; rm' \(str\)"),
+    (dict(lmpp="/usr/bin/lmp"), r"binary 'lmpp' is not a valid option. Please choose one of lmp, mpirun"),
 ])
 def test_bad_runner_arguments(tmp_path, kwargs, message):
     with pytest.raises(ValueError, match=message):

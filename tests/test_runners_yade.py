@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 from granopack import laguerre
-from granopack.engines import GrowthParameters, max_overlap, render
+from granopack.contacts import max_overlap
+from granopack.engines import GrowthParameters, render
 from granopack.runners import (
     EngineFailedError, EngineNotFoundError, EngineTimeoutError, RelaxationError, run, run_yade,
 )

@@ -1,4 +1,4 @@
-"""`granopack run`: generate a packing with LAMMPS or YADE, check it, analyse it and store it."""
+"""`granopack run`: generate a packing with an engine (LAMMPS, YADE), check it, analyse it and store it."""
 from __future__ import annotations
 
 import argparse
@@ -6,20 +6,21 @@ import sys
 import time
 from pathlib import Path
 
+from .. import runners
+from ..engines import ENGINES
+from ..runners.base import ANALYSIS_NAME, MAX_RANKS, MAX_TIMEOUT_S
 from ._common import add_json_flag, number, print_json, print_table
 from .render import add_parameter_arguments, parameters_from
 
 #: The keys of `granopack run --json` required by the issue, then extras.
 JSON_KEYS = ("phi_global", "max_overlap_rs", "phi_mean", "phi_var", "s_mean_rs", "n_particles", "engine", "wall_s")
 
-#: The analysis file written into the run folder.
-STORE_NAME = "packing.h5"
-
 
 def add_parser(sub) -> None:
     p = sub.add_parser(
         "run",
-        help="grow a packing with LAMMPS or YADE, check and analyse it, store it in a run folder",
+        help="grow a packing with an engine (" + ", ".join(ENGINES) + "), check and analyse it, store it in a run "
+        "folder",
         description="Render the Lubachevsky-Stillinger input, run the engine in the run folder (input, "
         "log, final.dump), check final.dump with granopack's own KD-tree (global phi, largest overlap), "
         "tessellate it and write packing.h5. Prints phi, the largest overlap / r_S, phi_mean, phi_var "
@@ -27,10 +28,11 @@ def add_parser(sub) -> None:
         "short of the tolerance) exits 1 with the tail of the engine's log.",
     )
     add_parameter_arguments(p, required=True)
-    p.add_argument("--timeout", type=number(float, 0.0, 7 * 86400.0, lo_open=True), default=3600.0, metavar="SEC",
+    p.add_argument("--timeout", type=number(float, 0.0, MAX_TIMEOUT_S, lo_open=True), default=3600.0, metavar="SEC",
                    help="wall-clock limit of the engine run, in seconds (default 3600)")
-    p.add_argument("--np", type=number(int, 1, 256), default=1, metavar="K",
-                   help="MPI ranks for LAMMPS (default 1, the reproducible choice)")
+    mpi = [name for name, record in ENGINES.items() if record.supports_mpi]
+    p.add_argument("--np", type=number(int, 1, MAX_RANKS), default=1, metavar="K",
+                   help=f"MPI ranks, for {', '.join(mpi)} (default 1, the reproducible choice)")
     p.add_argument("-o", "--output", metavar="DIR", default=None,
                    help="run folder (default results/<engine>-n<N>-phi<PHI>-mu<MU>-seed<K>)")
     add_json_flag(p)
@@ -38,7 +40,6 @@ def add_parser(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from .. import runners
     from ..stats import measure, pool
     from ..store import write_analysis
 
@@ -58,7 +59,7 @@ def run(args: argparse.Namespace) -> int:
         return 1
     analysis_start = time.perf_counter()
     pooled = pool([measure(result.packing())])
-    write_analysis(result.run_dir / STORE_NAME, pooled, parameters={
+    write_analysis(result.run_dir / ANALYSIS_NAME, pooled, parameters={
         "generator": "granopack run", "engine": result.engine, "growth": params.to_dict(),
         "max_overlap_rs": result.max_overlap_rs, "phi_global": result.phi,
     })
