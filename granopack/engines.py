@@ -30,7 +30,7 @@ import os
 import re
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
+from typing import Callable, Mapping
 
 from . import _checks, _templating
 from ._checks import Alphabet
@@ -79,9 +79,11 @@ class Engine:
         :func:`render_context` (masses, model constants). Numbers only.
     command : callable
         ``command(engine, np, find) -> argv``: the argument list run in the run folder, with
-        `np` ranks (1 unless `supports_mpi`); `find(binary)` resolves each binary it names.
-    binaries : tuple of str
-        The binaries `command` may ask `find` for; a run can replace each (``mpirun="/opt/..."``).
+        `np` ranks (1 unless `supports_mpi`); `find(binary)` resolves each binary it names
+        (a missing one is an error naming its package).
+    binaries : dict
+        ``{binary: Debian package or None}``: the binaries `command` may ask `find` for; a run
+        can replace each by a name or path (``mpirun="/opt/openmpi/bin/mpirun"``).
     failure : re.Pattern
         A line of the output that fails the run even when the exit code is 0 (its first
         group is the line quoted in the error).
@@ -104,7 +106,7 @@ class Engine:
     log_name: str
     context: Callable[[GrowthParameters], dict]
     command: Callable[["Engine", int, Finder], list[str]]
-    binaries: tuple[str, ...]
+    binaries: Mapping[str, "str | None"]
     failure: re.Pattern
     environment: Callable[[dict, "Path | None"], dict] = lambda env, scratch: env
     scratch_name: str | None = None
@@ -265,7 +267,7 @@ LAMMPS = register(Engine(
     log_name="log.lammps",
     context=_lammps_context,
     command=_lammps_command,
-    binaries=("lmp", "mpirun"),
+    binaries={"lmp": "lammps", "mpirun": "openmpi-bin"},
     failure=re.compile(r"^(ERROR\b.*|.*Lost atoms.*|.*MPI_ABORT was invoked.*)$", re.MULTILINE),
     supports_mpi=True,
 ))
@@ -322,7 +324,7 @@ YADE = register(Engine(
     log_name="yade.log",
     context=_yade_context,
     command=lambda record, np, find: [find("yade"), "-j", "1", "-n", "-x", record.input_name],
-    binaries=("yade",),
+    binaries={"yade": "yade"},
     failure=re.compile(
         r"^(ERROR\b.*|(?:[\w.]+(?:Error|Exception)|KeyboardInterrupt)(?::.*)?|.*Assertion `.*)$", re.MULTILINE),
     environment=_yade_environment,

@@ -27,6 +27,7 @@ from pathlib import Path
 from granopack import _checks
 from granopack._files import atomic_text
 from granopack._process import die_with_parent
+from granopack.contacts import area_fraction, max_overlap
 from granopack.engines import ENGINES, Engine, GrowthParameters, lookup, render
 from granopack.errors import InputError
 
@@ -39,10 +40,10 @@ __all__ = [
     "RelaxationError",
     "RunResult",
     "find_binary",
-    "run",
     "log_tail",
     "prepare_run_dir",
     "read_markers",
+    "run",
 ]
 
 #: The final configuration in every run folder.
@@ -161,23 +162,20 @@ class RunResult:
         return packing
 
 
-#: The Debian package of each binary an engine record names, for the error when it is missing.
-_PACKAGES = {"lmp": "lammps", "yade": "yade", "mpirun": "openmpi-bin"}
-
-
-def find_binary(name: str, engine: str) -> str:
+def find_binary(name: str, engine: str, package: str | None = None) -> str:
     """The absolute path of an engine binary, or an error naming the Debian package to install.
 
     Parameters
     ----------
     name : str
-        ``lmp``, ``yade`` or ``mpirun``, or a path to an executable.
+        A binary's name (``lmp``), or a path to an executable.
     engine : str
         For the error.
+    package : str, optional
+        The Debian package that installs it, for the error.
     """
     path = shutil.which(name)
     if path is None:
-        package = _PACKAGES.get(Path(name).name, None)
         hint = (f"install Debian's package: apt-get install -y {package}" if package
                 else "give the path of an executable")
         raise EngineNotFoundError(f"{name!r} was not found on PATH; {hint}", engine=engine)
@@ -363,8 +361,6 @@ def verify_packing(result: RunResult) -> RunResult:
     EngineFailedError
         When the dump does not hold the requested number of disks.
     """
-    from granopack.contacts import area_fraction, max_overlap
-
     packing = result.packing()
     p = result.params
     common = dict(engine=result.engine, run_dir=result.run_dir, log_path=result.log_path, returncode=result.returncode)
@@ -447,4 +443,4 @@ def run(engine: str, params: GrowthParameters, run_dir, *, np: int = 1, timeout:
 def _finder(record: Engine, replacements: dict):
     """`find(binary)` for `record.command`: the absolute path of the binary or of its replacement."""
     chosen = {_checks.choice(k, "binary", record.binaries): _checks.string(v, k) for k, v in replacements.items()}
-    return lambda name: find_binary(chosen.get(name, name), record.name)
+    return lambda name: find_binary(chosen.get(name, name), record.name, record.binaries[name])

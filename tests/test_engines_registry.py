@@ -51,7 +51,7 @@ def lattice_engine(tmp_path):
         log_name="lattice.out",
         context=lambda p: {"k": math.isqrt(p.n)},
         command=lambda record, np, find: [find("python3"), record.input_name],
-        binaries=("python3",),
+        binaries={"python3": "python3"},
         failure=re.compile(r"^((?:\w+Error|Exception)(?::.*)?)$", re.MULTILINE),
         serial_reason="the lattice is written by one process",
     ))
