@@ -258,7 +258,10 @@ def _lammps_command(record: Engine, np: int, find: Finder) -> list[str]:
 #: LAMMPS (Debian's ``lmp``, 20220106): ``lmp -in in.ls -log log.lammps -nocite`` in the run
 #: folder, or under ``mpirun -np K``; the screen output (with MPI's own messages) goes to
 #: ``lammps.out``. Fails on an ERROR line (``ERROR: ...``, ``ERROR on proc N: ...``), lost atoms
-#: (even as a warning), an MPI abort.
+#: (even as a warning), an MPI abort. A single ``lmp`` is an Open MPI singleton, which would start
+#: an ``orted`` daemon in a session of its own (out of reach of the process-group kill, and
+#: outliving ``lmp`` for a moment); ``ess_singleton_isolated`` starts none, and is ignored by the
+#: ranks that ``mpirun`` starts.
 LAMMPS = register(Engine(
     name="lammps",
     template="lammps/in.ls.j2",
@@ -269,6 +272,7 @@ LAMMPS = register(Engine(
     command=_lammps_command,
     binaries={"lmp": "lammps", "mpirun": "openmpi-bin"},
     failure=re.compile(r"^(ERROR\b.*|.*Lost atoms.*|.*MPI_ABORT was invoked.*)$", re.MULTILINE),
+    environment=lambda env, scratch: env | {"OMPI_MCA_ess_singleton_isolated": "1"},
     supports_mpi=True,
 ))
 

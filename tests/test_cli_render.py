@@ -67,3 +67,16 @@ def test_engine_is_required_and_checked(capsys):
             main(argv)
         assert exc.value.code == 2
     assert "invalid choice: 'gromacs'" in capsys.readouterr().err
+
+
+def test_help_offers_every_parameter_with_its_default(capsys):
+    from dataclasses import fields
+
+    with pytest.raises(SystemExit):
+        main(["render", "--help"])
+    out = " ".join(capsys.readouterr().out.split())  # argparse wraps the lines
+    for f in fields(GrowthParameters):
+        option = "--" + f.name.replace("_", "-")
+        assert __import__("re").search(rf"{option} \S+ [^-]*\(default [^)]+\)", out), option
+    assert "--n N number of disks (default 10000)" in out and "--dump-every S write the growth" in out
+    assert "(default 43,29)" in out and "(default 0.742)" in out

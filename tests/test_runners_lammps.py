@@ -201,3 +201,29 @@ def test_acceptance_n10000(tmp_path):
     assert slope < 0 and r2 > 0.95 and bins >= 8, (slope, r2, bins)  # exponential tail for s > r_S
     assert 0.2 < -1.0 / slope < 2.0
     assert result.wall_s < 60 and wall - result.wall_s < 0.05 * wall + 1.0
+
+
+def test_one_rank_starts_no_mpi_daemon_out_of_the_process_group(tmp_path):
+    """A lone lmp is an Open MPI singleton: it must not start an orted in a session of its own,
+    which the process-group kill would miss."""
+    import threading
+
+    params = GrowthParameters(n=2000, phi=0.742, growth_steps=10**8)
+    errors = []
+    thread = threading.Thread(target=lambda: errors.append(pytest.raises(EngineTimeoutError, run_lammps, params,
+                                                                          tmp_path, timeout=4)))
+    thread.start()
+    sessions, names = set(), set()
+    while thread.is_alive():
+        for pid in _processes_in(tmp_path.resolve()):
+            try:
+                stat = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+                names.add(Path(f"/proc/{pid}/comm").read_text().strip())
+            except OSError:
+                continue
+            sessions.add(int(stat[3]))  # the session id (field 6 of stat)
+        time.sleep(0.05)
+    thread.join()
+    assert errors and "lmp" in names, names
+    assert len(sessions) == 1 and "orted" not in names, (sessions, names)
+    assert _processes_in(tmp_path.resolve()) == []
