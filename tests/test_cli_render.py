@@ -77,6 +77,6 @@ def test_help_offers_every_parameter_with_its_default(capsys):
     out = " ".join(capsys.readouterr().out.split())  # argparse wraps the lines
     for f in fields(GrowthParameters):
         option = "--" + f.name.replace("_", "-")
-        assert __import__("re").search(rf"{option} \S+ [^-]*\(default [^)]+\)", out), option
+        assert __import__("re").search(rf"{option} \S+ (?:(?!--\w).)*?\(default [^)]+\)", out), option
     assert "--n N number of disks (default 10000)" in out and "--dump-every S write the growth" in out
     assert "(default 43,29)" in out and "(default 0.742)" in out
