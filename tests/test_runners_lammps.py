@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 
 from granopack import laguerre
-from granopack.engines import GrowthParameters, max_overlap
+from granopack.contacts import max_overlap
+from granopack.engines import GrowthParameters
 from granopack.runners import (
     EngineFailedError, EngineNotFoundError, EngineTimeoutError, RelaxationError, run_lammps,
 )
@@ -170,10 +171,11 @@ def test_missing_binary_names_the_debian_package(tmp_path, monkeypatch):
 
 
 @pytest.mark.parametrize("kwargs, message", [
-    (dict(np=0), r"np \(MPI ranks\) must be an integer in \[1, 256\], got 0"),
-    (dict(np="2"), r"np \(MPI ranks\) must be an integer"),
-    (dict(timeout=0), r"timeout must be a number of seconds"),
-    (dict(timeout="10; rm"), r"timeout must be a number of seconds"),
+    (dict(np=0), r"np must be in \[1, 256\], got 0"),
+    (dict(np="2"), r"np must be an integer, got '2' \(str\)"),
+    (dict(timeout=0), r"timeout must be in \(0, 604800\], got 0"),
+    (dict(timeout="10; rm"), r"timeout must be a number, got '10; rm' \(str\)"),
+    (dict(lmpp="/usr/bin/lmp"), r"binary 'lmpp' is not a valid option. Please choose one of lmp, mpirun"),
 ])
 def test_bad_runner_arguments(tmp_path, kwargs, message):
     with pytest.raises(ValueError, match=message):
@@ -199,3 +201,29 @@ def test_acceptance_n10000(tmp_path):
     assert slope < 0 and r2 > 0.95 and bins >= 8, (slope, r2, bins)  # exponential tail for s > r_S
     assert 0.2 < -1.0 / slope < 2.0
     assert result.wall_s < 60 and wall - result.wall_s < 0.05 * wall + 1.0
+
+
+def test_one_rank_starts_no_mpi_daemon_out_of_the_process_group(tmp_path):
+    """A lone lmp is an Open MPI singleton: it must not start an orted in a session of its own,
+    which the process-group kill would miss."""
+    import threading
+
+    params = GrowthParameters(n=2000, phi=0.742, growth_steps=10**8)
+    errors = []
+    thread = threading.Thread(target=lambda: errors.append(pytest.raises(EngineTimeoutError, run_lammps, params,
+                                                                          tmp_path, timeout=4)))
+    thread.start()
+    sessions, names = set(), set()
+    while thread.is_alive():
+        for pid in _processes_in(tmp_path.resolve()):
+            try:
+                stat = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+                names.add(Path(f"/proc/{pid}/comm").read_text().strip())
+            except OSError:
+                continue
+            sessions.add(int(stat[3]))  # the session id (field 6 of stat)
+        time.sleep(0.05)
+    thread.join()
+    assert errors and "lmp" in names, names
+    assert len(sessions) == 1 and "orted" not in names, (sessions, names)
+    assert _processes_in(tmp_path.resolve()) == []
