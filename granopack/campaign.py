@@ -19,7 +19,8 @@ import tomllib
 from pathlib import Path
 from typing import Any, Callable
 
-from .engines import ENGINES, MAX_SEED, GrowthParameters
+from .engines import ENGINES
+from .parameters import MAX_SEED, GrowthParameters
 from . import _checks
 from .errors import InputError
 from .families import measured_families

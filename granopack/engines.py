@@ -34,6 +34,7 @@ from typing import Callable, Mapping
 
 from . import _checks, _templating
 from ._checks import Alphabet
+from ._registry import Registry
 from .errors import InputError
 from .parameters import MAX_SEED, MIN_BOX_RADII, GrowthParameters
 
@@ -122,20 +123,17 @@ class Engine:
 
 
 #: Every engine, by name, in declaration order. Read it, add to it with :func:`register` only.
-ENGINES: dict[str, Engine] = {}
+ENGINES: Registry[Engine] = Registry("engine")
 
 
 def register(record: Engine) -> Engine:
     """Add `record` to :data:`ENGINES` (a name may be declared once)."""
-    if record.name in ENGINES:
-        raise ValueError(f"engine {record.name!r} is declared twice")
-    ENGINES[record.name] = record
-    return record
+    return ENGINES.add(record.name, record)
 
 
 def lookup(name) -> Engine:
     """The record of engine `name`; an :class:`InputError` naming the choices for any other."""
-    return ENGINES[_checks.choice(name, "engine", ENGINES)]
+    return ENGINES.lookup(name)
 
 
 # --------------------------------------------------------------------------------------------

@@ -27,6 +27,7 @@ from typing import Callable
 import numpy as np
 
 from . import _checks
+from ._registry import Registry
 from .errors import InputError
 
 __all__ = ["Contact", "Delta", "Empirical", "Exponential", "GAP_FAMILIES", "GapFamily", "family", "from_spec",
@@ -316,15 +317,12 @@ class GapFamily:
 
 
 #: Every family, by name, in declaration order.
-GAP_FAMILIES: dict[str, GapFamily] = {}
+GAP_FAMILIES: Registry[GapFamily] = Registry("gap family")
 
 
 def register(family: GapFamily) -> GapFamily:
     """Add `family` to :data:`GAP_FAMILIES` (a name may be declared once)."""
-    if family.name in GAP_FAMILIES:
-        raise ValueError(f"gap family {family.name!r} is declared twice")
-    GAP_FAMILIES[family.name] = family
-    return family
+    return GAP_FAMILIES.add(family.name, family)
 
 
 def measured_families() -> tuple[str, ...]:
@@ -339,7 +337,7 @@ def sweep_families() -> tuple[str, ...]:
 
 def family(name: str, key: str = "gap family", among: tuple[str, ...] | None = None) -> GapFamily:
     """The family called `name` (one of `among`, default all), or an InputError naming `key`."""
-    return GAP_FAMILIES[_checks.choice(name, key, among if among is not None else tuple(GAP_FAMILIES))]
+    return GAP_FAMILIES.lookup(name, key, among)
 
 
 def predict_laws(measured: Empirical, r_small: float, names=None) -> dict[str, _Gaps]:

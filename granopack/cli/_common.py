@@ -46,6 +46,15 @@ def number(kind: Callable[[str], Any], lo: float | None = None, hi: float | None
     return parse
 
 
+def numbers(text: str) -> tuple[float, ...]:
+    """An argparse `type=` for comma-separated finite numbers, e.g. ``43,29``."""
+    parse = number(float)
+    items = [t.strip() for t in text.split(",")]
+    if not text.strip() or any(not t for t in items):
+        raise argparse.ArgumentTypeError(f"expected comma-separated numbers like 43,29, got {text!r}")
+    return tuple(parse(t) for t in items)
+
+
 def _finite(obj: Any) -> Any:
     if isinstance(obj, float):
         return obj if math.isfinite(obj) else None

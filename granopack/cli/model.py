@@ -13,18 +13,10 @@ import sys
 from ..errors import InputError
 from ..families import GAP_FAMILIES, from_spec, sweep_families, usage
 from ..granocentric import CONSTRUCTIONS, REDISTRIBUTIONS, simulate, sweep
-from ._common import add_json_flag, number, print_json, print_table
+from ._common import add_json_flag, number, numbers, print_json, print_table
 
 GAPS_HELP = ("gap law P(s), lengths in the unit of the radii; FILE.h5 is a `granopack analyze -o` file: "
              + usage().replace("%", "%%"))
-
-
-def _floats(text: str) -> tuple[float, ...]:
-    try:
-        values = tuple(float(t) for t in text.split(","))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected comma-separated numbers like 43,29, got {text!r}") from None
-    return values
 
 
 def add_parser(sub) -> None:
@@ -43,9 +35,9 @@ def add_parser(sub) -> None:
     p.add_argument("--from", dest="s_from", type=number(float, 0.0), metavar="S0", help="first mean gap of --sweep")
     p.add_argument("--to", dest="s_to", type=number(float, 0.0), metavar="S1", help="last mean gap of --sweep")
     p.add_argument("--steps", type=number(int, 1, 10_000), metavar="K", help="number of mean gaps of --sweep")
-    p.add_argument("--radii", type=_floats, default=None, metavar="R1,R2,...",
+    p.add_argument("--radii", type=numbers, default=None, metavar="R1,R2,...",
                    help="radii of P(r) (default 43,29, the paper's)")
-    p.add_argument("--weights", type=_floats, default=None, metavar="W1,W2,...",
+    p.add_argument("--weights", type=numbers, default=None, metavar="W1,W2,...",
                    help="relative number of each radius (default 1,2 with the default radii, else equal)")
     _model_options(p, samples="Monte Carlo cells (per sweep step); default 10000 as the paper")
     p.add_argument("--plot", metavar="DIR", help="write PNGs: P(phi) for --gaps; sigma^2(phi) and n(phi) for --sweep")
@@ -155,9 +147,9 @@ def _add_compare(sub) -> None:
         "the differences in phi mean and variance, the KS statistic and the Wasserstein distance.",
     )
     p.add_argument("results", metavar="RESULTS.h5", help="analysis file written by granopack analyze -o")
-    p.add_argument("--radii", type=_floats, default=None, metavar="R1,R2,...",
+    p.add_argument("--radii", type=numbers, default=None, metavar="R1,R2,...",
                    help="P(r) of the model (default: the measured radii of each run and their frequencies)")
-    p.add_argument("--weights", type=_floats, default=None, metavar="W1,W2,...",
+    p.add_argument("--weights", type=numbers, default=None, metavar="W1,W2,...",
                    help="relative number of each of --radii (default equal)")
     _model_options(p, samples="Monte Carlo cells per family and run (default 10000)")
     p.add_argument("--plot", metavar="DIR", help="write PNGs: P(phi) overlay per run, sigma^2(phi) and n(phi) planes")

@@ -13,16 +13,7 @@ import typing
 from dataclasses import MISSING, fields
 
 from ..engines import ENGINES, GrowthParameters, render
-from ._common import number
-
-
-def _numbers(text: str) -> tuple[float, ...]:
-    """An argparse `type=` for comma-separated numbers, e.g. ``43,29``."""
-    parse = number(float)
-    items = [t.strip() for t in text.split(",")]
-    if not text.strip() or any(not t for t in items):
-        raise argparse.ArgumentTypeError(f"expected comma-separated numbers, got {text!r}")
-    return tuple(parse(t) for t in items)
+from ._common import number, numbers
 
 
 def _parser_of(annotation) -> typing.Callable[[str], object]:
@@ -30,7 +21,7 @@ def _parser_of(annotation) -> typing.Callable[[str], object]:
     if isinstance(annotation, types.UnionType):  # int | None
         (annotation,) = [a for a in typing.get_args(annotation) if a is not type(None)]
     kind = typing.get_origin(annotation) or annotation
-    return {int: number(int), float: number(float), tuple: _numbers}[kind]
+    return {int: number(int), float: number(float), tuple: numbers}[kind]
 
 
 def _shown(value) -> str:

@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import ClassVar, Mapping, Sequence
 
 from .. import _checks
+from .._registry import Registry
 from ..errors import InputError
 
 __all__ = ["BATCH_SYSTEMS", "QUEUED_STATES", "RUNNING_STATES", "BatchSystem", "SchedulerError",
@@ -167,19 +168,19 @@ class BatchSystem:
 
 
 #: The registered batch systems, by ``executor.kind``, in registration order.
-BATCH_SYSTEMS: dict[str, BatchSystem] = {}
+BATCH_SYSTEMS: Registry[BatchSystem] = Registry("batch system")
 
 
 def register(system: type[BatchSystem]) -> type[BatchSystem]:
     """Register a `BatchSystem` subclass under its ``name`` (usable as a class decorator)."""
     _checks.token(system.name, "name", _checks.Alphabet("lower-case letters and digits", "a-z0-9", "a-z", 32))
-    BATCH_SYSTEMS[system.name] = system()
+    BATCH_SYSTEMS.add(system.name, system())
     return system
 
 
 def batch_system(kind: object, key: str = "kind") -> BatchSystem:
     """The registered batch system named `kind`, or an InputError listing them."""
-    return BATCH_SYSTEMS[_checks.choice(kind, key, BATCH_SYSTEMS)]
+    return BATCH_SYSTEMS.lookup(kind, key)
 
 
 def _indices(indices: Sequence[int]) -> list[int]:
