@@ -52,7 +52,7 @@ def test_example_json_reports_exact_area_conservation(capsys):
         (["example", "--n", "0"], r"argument --n: expected >= 1, got 0"),
         (["example", "--phi", "abc"], r"argument --phi: expected a number, got 'abc'"),
         (["example", "--phi", "nan"], r"argument --phi: expected a finite number"),
-        (["nonsense"], r"invalid choice: 'nonsense'"),
+        (["nonsense"], r"command 'nonsense' is not a valid option. Please choose one of example, "),
     ],
 )
 def test_bad_arguments_give_one_line_and_exit_2(argv, message, capsys):

@@ -66,7 +66,7 @@ def test_engine_is_required_and_checked(capsys):
         with pytest.raises(SystemExit) as exc:
             main(argv)
         assert exc.value.code == 2
-    assert "invalid choice: 'gromacs'" in capsys.readouterr().err
+    assert "--engine 'gromacs' is not a valid option. Please choose one of lammps, yade" in capsys.readouterr().err
 
 
 def test_help_offers_every_parameter_with_its_default(capsys):

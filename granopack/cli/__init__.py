@@ -18,7 +18,14 @@ COMMANDS = ("example", "analyze", "model", "render", "run", "campaign", "report"
 
 
 class _Parser(argparse.ArgumentParser):
-    """argparse with a one-line error (and exit code 2) instead of usage + message."""
+    """argparse with a one-line error (and exit code 2) instead of usage + message, and the
+    package's one wording for a bad choice (:func:`granopack._checks.choice`)."""
+
+    def _check_value(self, action, value):  # noqa: D102 - argparse API
+        if action.choices is not None and value not in action.choices:
+            flag = "/".join(action.option_strings) or action.dest
+            raise argparse.ArgumentError(None, f"{flag} {value!r} is not a valid option. Please choose one of "
+                                         + ", ".join(map(str, action.choices)))
 
     def error(self, message: str):  # noqa: D102 - argparse API
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
