@@ -50,7 +50,8 @@ def add_parser(sub) -> None:
         help="merge finished points into the campaign HDF5 and list missing and failed ones",
         description="Merge every finished point of the campaign in DIR into DIR/campaign.h5 (single "
         "writer, atomic, idempotent); list the points that are missing or failed. Submitting the "
-        "campaign again reruns only those.",
+        "campaign again reruns only those. Exit code 0 once every point is stored, 1 while some are "
+        "missing or failed (the finished ones are merged either way), 2 for a bad folder.",
     )
     c.add_argument("folder", metavar="DIR", help="the campaign folder")
     add_json_flag(c)
@@ -159,15 +160,16 @@ def run_collect(args: argparse.Namespace) -> int:
     out = {"file": str(campaign.output / CAMPAIGN_FILE), **_counts(state),
            "missing": [p.index for p in state.pending],
            "failed_points": [{"index": p.index, "key": p.key, "error": r.get("error", "")} for p, r in state.failed]}
+    incomplete = 1 if state.pending or state.failed else 0
     if args.json:
         print_json(out)
-        return 0
+        return incomplete
     print_table([(k, out[k]) for k in ("file", "done", "failed", "pending", "total")])
     if state.pending:
         print("missing points: " + " ".join(str(p.index) for p in state.pending))
     for p, r in state.failed:
         print(f"failed point {p.index} ({p.key}): {r.get('error', '')}")
-    return 0
+    return incomplete
 
 
 def run_status(args: argparse.Namespace) -> int:
