@@ -168,7 +168,6 @@ def run_point(campaign: Campaign, point: Point, *, ranks: int = 1) -> Outcome:
 def _run_claimed(campaign: Campaign, point: Point, folder: Path, ranks: int) -> Outcome:
     from . import runners
     from .compare import predict_families
-    from .stats import measure, pool
     from .store import write_point
 
     start = time.perf_counter()
@@ -179,7 +178,7 @@ def _run_claimed(campaign: Campaign, point: Point, folder: Path, ranks: int) -> 
     try:
         result = runners.run(point.engine, point.params, folder, np=ranks, timeout=campaign.timeout,
                              template_dir=campaign.template_dir)
-        pooled = pool([measure(result.packing())])
+        pooled = result.stats()
         model = campaign.model
         models = predict_families(
             pooled.gaps, pooled.r_small, radii=point.params.radii, weights=point.params.weights,

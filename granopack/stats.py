@@ -12,6 +12,11 @@ the paper's ensemble of configurations — and every statistic is taken over the
 not as a mean of per-frame means. Variances are population variances (ddof = 0), as the paper's
 σ² = ⟨(φ − φ̄)²⟩.
 
+Plausibility: a packing whose global area fraction Φ = Σ π r² / box area exceeds 1, or with
+more than 10 % of its cells empty, is refused by :func:`measure` unless ``allow_overlaps=True``:
+such numbers come from radii typed as diameters or a wrong radius column far more often than
+from a real packing. :func:`analyze` warns once (:class:`OverlapWarning`) if any φ_i > 1.
+
 Which particles count: every particle whose cell is not empty (a disk hidden by overlapping
 neighbours has no cell) and, with an analysis :class:`Region`, whose whole cell lies inside the
 region (the paper keeps the inner 20% of its bounded packings). A neighbour pair counts when at
@@ -24,6 +29,7 @@ from __future__ import annotations
 
 import math
 import os
+import warnings
 from collections import deque
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
@@ -34,15 +40,23 @@ import numpy as np
 
 from ._checks import readonly
 from .box import Box
+from .contacts import area_fraction
 from .errors import InputError
 from .io import Packing, Provenance
 from .tessellation import laguerre
 
-__all__ = ["Region", "FrameStats", "FrameInfo", "PooledStats", "Histogram", "measure", "pool", "analyze",
-           "parse_region", "SUMMARY_KEYS"]
+__all__ = ["Region", "FrameStats", "FrameInfo", "PooledStats", "Histogram", "OverlapWarning", "measure", "pool",
+           "analyze", "parse_region", "SUMMARY_KEYS", "MAX_EMPTY_FRACTION"]
 
 #: The keys of :meth:`PooledStats.summary` (and of ``granopack analyze --json``), in table order.
-SUMMARY_KEYS = ("phi_mean", "phi_var", "s_mean_rs", "s_std_rs", "n_mean", "n_particles", "n_frames")
+SUMMARY_KEYS = ("phi_mean", "phi_var", "s_mean_rs", "s_std_rs", "n_mean", "n_particles", "n_empty", "n_frames")
+
+#: A packing with more than this fraction of its cells empty is refused (unless ``allow_overlaps``).
+MAX_EMPTY_FRACTION = 0.1
+
+
+class OverlapWarning(UserWarning):
+    """Some local area fractions φ_i exceed 1: disks overlap (told once per analysis, with the count)."""
 
 
 @dataclass(frozen=True)
@@ -208,7 +222,7 @@ def _var(a) -> float:
     return float(np.var(a)) if np.size(a) else math.nan
 
 
-def measure(packing: Packing, *, region: Region | None = None) -> FrameStats:
+def measure(packing: Packing, *, region: Region | None = None, allow_overlaps: bool = False) -> FrameStats:
     """Tessellate one packing and measure its local statistics.
 
     Parameters
@@ -217,6 +231,9 @@ def measure(packing: Packing, *, region: Region | None = None) -> FrameStats:
     region : Region, optional
         Count only particles whose whole cell lies inside; default: every particle with a
         non-empty cell.
+    allow_overlaps : bool
+        Measure a packing whose global area fraction exceeds 1 or with more than
+        :data:`MAX_EMPTY_FRACTION` of its cells empty, instead of refusing it.
 
     Returns
     -------
@@ -225,8 +242,8 @@ def measure(packing: Packing, *, region: Region | None = None) -> FrameStats:
     Raises
     ------
     InputError
-        If the packing cannot be tessellated (e.g. two identical disks), naming its file and
-        frame.
+        If the packing cannot be tessellated (e.g. two identical disks), or is implausible
+        (see `allow_overlaps`), naming its file and frame.
     """
     if not isinstance(packing, Packing):
         raise InputError(f"measure() takes a granopack.io.Packing, got {type(packing).__name__}")
@@ -238,6 +255,8 @@ def measure(packing: Packing, *, region: Region | None = None) -> FrameStats:
     except InputError as exc:
         raise InputError(f"{packing.source.where()}{exc}", key=exc.key) from None
     n = packing.n_particles
+    if not allow_overlaps:
+        _refuse_implausible(packing, int(tess.empty.sum()))
     counted = ~tess.empty
     if region is not None:
         counted &= _inside(tess, region.bounds(box))
@@ -274,6 +293,21 @@ def measure(packing: Packing, *, region: Region | None = None) -> FrameStats:
         timestep=packing.timestep,
         source=packing.source,
     )
+
+
+def _refuse_implausible(packing: Packing, n_empty: int) -> None:
+    """Refuse a global area fraction above 1 or too many empty cells: radii that cannot be these disks'."""
+    phi = area_fraction(packing.radii, packing.box)
+    if phi > 1.0:
+        what = f"the global area fraction is {phi:.4g} > 1"
+    elif n_empty > MAX_EMPTY_FRACTION * packing.n_particles:
+        what = (f"{n_empty} of {packing.n_particles} cells are empty (more than {MAX_EMPTY_FRACTION:.0%}: "
+                "disks hidden by overlapping neighbours)")
+    else:
+        return
+    raise InputError(f"{packing.source.where()}{what}; radii typed as diameters, or the wrong radius column? "
+                     "If the disks really overlap this much, give --allow-overlaps (allow_overlaps=True)",
+                     key="allow_overlaps")
 
 
 def _pair_types(ids, types, kp) -> np.ndarray:
@@ -434,6 +468,11 @@ class PooledStats(_Moments):
         return int(self.phi.size)
 
     @property
+    def n_empty(self) -> int:
+        """Empty cells (disks hidden by overlapping neighbours), summed over the frames."""
+        return sum(f.n_empty for f in self.frames)
+
+    @property
     def n_pairs(self) -> int:
         """Number of gap samples."""
         return int(self.gaps.size)
@@ -455,8 +494,8 @@ class PooledStats(_Moments):
         """The ``granopack analyze`` summary: exactly the keys of :data:`SUMMARY_KEYS`.
 
         ``phi_mean`` φ̄, ``phi_var`` σ², ``s_mean_rs`` s̄ / r_S, ``s_std_rs`` std(s) / r_S,
-        ``n_mean`` n̄, ``n_particles`` pooled φ samples, ``n_frames`` frames. NaN where there
-        is nothing to average.
+        ``n_mean`` n̄, ``n_particles`` pooled φ samples, ``n_empty`` empty cells summed over the
+        frames (never counted), ``n_frames`` frames. NaN where there is nothing to average.
         """
         return {
             "phi_mean": self.phi_mean,
@@ -465,6 +504,7 @@ class PooledStats(_Moments):
             "s_std_rs": self.s_std_rs,
             "n_mean": self.n_mean,
             "n_particles": self.n_particles,
+            "n_empty": self.n_empty,
             "n_frames": self.n_frames,
         }
 
@@ -586,13 +626,15 @@ def pool(frames: Iterable[FrameStats]) -> PooledStats:
 
 
 def _measure_task(args):
-    packing, region = args
-    return measure(packing, region=region)
+    packing, region, allow_overlaps = args
+    return measure(packing, region=region, allow_overlaps=allow_overlaps)
 
 
 def measure_many(packings: Iterable[Packing], *, region: Region | None = None, jobs: int = 1,
-                 progress: bool = False, total: int | None = None) -> Iterator[FrameStats]:
-    """:func:`measure` each packing, in order, with `jobs` worker processes.
+                 progress: bool = False, total: int | None = None,
+                 allow_overlaps: bool = False) -> Iterator[FrameStats]:
+    """:func:`measure` each packing, in order, with `jobs` worker processes (`region` and
+    `allow_overlaps` as :func:`measure` takes them).
 
     Packings are read lazily and at most ``2 × jobs`` frames are in flight, so memory stays
     bounded for any number of frames. With ``progress=True`` a tqdm bar goes to stderr.
@@ -608,7 +650,7 @@ def measure_many(packings: Iterable[Packing], *, region: Region | None = None, j
     try:
         if jobs == 1:
             for p in packings:
-                yield measure(p, region=region)
+                yield measure(p, region=region, allow_overlaps=allow_overlaps)
                 if bar is not None:
                     bar.update(1)
             return
@@ -619,7 +661,7 @@ def measure_many(packings: Iterable[Packing], *, region: Region | None = None, j
             pending: deque = deque()
             try:
                 for p in packings:
-                    pending.append(executor.submit(_measure_task, (p, region)))
+                    pending.append(executor.submit(_measure_task, (p, region, allow_overlaps)))
                     while len(pending) >= 2 * jobs:
                         yield pending.popleft().result()
                         if bar is not None:
@@ -637,7 +679,7 @@ def measure_many(packings: Iterable[Packing], *, region: Region | None = None, j
 
 
 def analyze(packings: Iterable[Packing], *, region: Region | None = None, jobs: int = 1,
-            progress: bool = False, total: int | None = None) -> PooledStats:
+            progress: bool = False, total: int | None = None, allow_overlaps: bool = False) -> PooledStats:
     """Measure every packing and pool the samples: the whole ensemble analysis in one call.
 
     Parameters
@@ -652,12 +694,25 @@ def analyze(packings: Iterable[Packing], *, region: Region | None = None, jobs: 
         Show a tqdm progress bar on stderr.
     total : int, optional
         Number of frames, for the progress bar.
+    allow_overlaps : bool
+        Measure implausible packings instead of refusing them (see :func:`measure`).
 
     Returns
     -------
     PooledStats
+
+    Warns
+    -----
+    OverlapWarning
+        Once, with the count, if any counted φ_i exceeds 1.
     """
-    return pool(measure_many(packings, region=region, jobs=jobs, progress=progress, total=total))
+    pooled = pool(measure_many(packings, region=region, jobs=jobs, progress=progress, total=total,
+                               allow_overlaps=allow_overlaps))
+    above = int(np.count_nonzero(pooled.phi > 1.0))
+    if above:
+        warnings.warn(f"{above} of {pooled.n_particles} local area fractions phi_i exceed 1 (overlapping disks)",
+                      OverlapWarning, stacklevel=2)
+    return pooled
 
 
 def default_jobs() -> int:

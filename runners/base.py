@@ -161,6 +161,16 @@ class RunResult:
                                     log_path=self.log_path, returncode=self.returncode)
         return packing
 
+    def stats(self):
+        """The measured local statistics of the final configuration (a granopack.stats.PooledStats).
+
+        Never refused as implausible (``allow_overlaps``): the runner has checked the grown
+        packing itself (its largest overlap against the tolerance).
+        """
+        from granopack.stats import measure, pool
+
+        return pool([measure(self.packing(), allow_overlaps=True)])
+
 
 def find_binary(name: str, engine: str, package: str | None = None) -> str:
     """The absolute path of an engine binary, or an error naming the Debian package to install.

@@ -20,7 +20,7 @@ from granopack.cli import main
 from granopack.store import read_analysis, read_gaps
 
 GRANOPACK = Path(sys.executable).with_name("granopack")
-KEYS = {"phi_mean", "phi_var", "s_mean_rs", "s_std_rs", "n_mean", "n_particles", "n_frames"}
+KEYS = {"phi_mean", "phi_var", "s_mean_rs", "s_std_rs", "n_mean", "n_particles", "n_empty", "n_frames"}
 
 
 def hex_dump(path, gaps=(0.0, 0.3), nx=6, ny=6, radius=1.0):
@@ -61,9 +61,9 @@ def test_table_output(tmp_path, capsys):
     assert main(["analyze", str(dump)]) == 0
     out, _ = capsys.readouterr()
     lines = out.splitlines()
-    assert [ln.split()[0] for ln in lines] == ["phi_mean", "phi_var", "s_mean", "s_std", "n_mean", "particles", "frames"]
+    assert [ln.split()[0] for ln in lines] == ["phi_mean", "phi_var", "s_mean", "s_std", "n_mean", "particles", "empty", "frames"]
     assert float(lines[0].split()[-1]) == pytest.approx(math.pi / math.sqrt(12), rel=1e-5)
-    assert lines[-2].split()[-1] == "36" and lines[-1].split()[-1] == "1"
+    assert lines[-3].split()[-1] == "36" and lines[-2].split()[-1] == "0" and lines[-1].split()[-1] == "1"
 
 
 def test_files_and_frames_pool_and_select(tmp_path, capsys):

@@ -69,7 +69,7 @@ def test_pooled_statistics_are_over_samples_not_means_of_frames():
     assert p.n_mean == pytest.approx((36 * 6 + 16 * 4) / 52)
     assert p.summary() == {
         "phi_mean": p.phi_mean, "phi_var": p.phi_var, "s_mean_rs": p.s_mean_rs, "s_std_rs": p.s_std_rs,
-        "n_mean": p.n_mean, "n_particles": 52, "n_frames": 2,
+        "n_mean": p.n_mean, "n_particles": 52, "n_empty": 0, "n_frames": 2,
     }
     assert tuple(p.summary()) == SUMMARY_KEYS
     assert [f.particles for f in p.frames] == [(0, 36), (36, 52)]
@@ -179,6 +179,6 @@ def test_empty_cells_are_not_counted():
     # a small disk deep inside a big one has an empty power cell
     pos = np.array([[2.0, 2.0], [2.1, 2.0], [6.0, 6.0]])
     rad = np.array([1.5, 0.2, 1.0])
-    f = measure(packing(pos, rad, Box.square(8.0)))
+    f = measure(packing(pos, rad, Box.square(8.0)), allow_overlaps=True)  # 1 of 3 empty: refused without
     assert f.n_empty == 1 and f.n_counted == 2
     assert 2 not in f.ids.tolist()

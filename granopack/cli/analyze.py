@@ -22,6 +22,7 @@ LABELS = {
     "s_std_rs": "s_std / r_S",
     "n_mean": "n_mean (n̄)",
     "n_particles": "particles",
+    "n_empty": "empty cells",
     "n_frames": "frames",
 }
 
@@ -35,13 +36,19 @@ def add_parser(sub) -> None:
         description=f"Read packings frame by frame ({'; '.join(kinds)}; optionally gzip-compressed), build their "
         "Laguerre tessellations and pool phi_i = pi r_i^2 / V_i, the edge-to-edge gaps s and the neighbour counts "
         "over all frames of all files. Prints phi_mean, phi_var (population variance), s_mean/r_S, s_std/r_S "
-        "(r_S the smallest radius), n_mean, the particles counted and the frames.",
+        "(r_S the smallest radius), n_mean, the particles counted, the empty cells (disks hidden by "
+        "overlapping neighbours, never counted) and the frames. A packing whose global area fraction exceeds 1, "
+        "or with more than 10%% of its cells empty, is refused (exit 2) unless --allow-overlaps; any phi_i > 1 "
+        "gives one warning line with the count.",
     )
     p.add_argument("inputs", nargs="+", metavar="DUMP", help="input files, analysed in the order given")
     p.add_argument("-o", "--output", metavar="OUT.h5", help="write every sample to an HDF5 analysis file (docs/hdf5.md)")
     p.add_argument("--region", metavar="inner=FRACTION", type=_typed(parse_region),
                    help="count only particles whose whole cell lies in the central FRACTION of the box area "
                    "(the paper keeps inner=0.2 of its bounded packings; default: every particle)")
+    p.add_argument("--allow-overlaps", action="store_true",
+                   help="analyse a packing whose global area fraction exceeds 1 or with more than 10%% of its "
+                   "cells empty (refused by default: usually radii typed as diameters or the wrong radius column)")
     p.add_argument("--format", choices=format_names(), default="auto", help="input format (default: from the first line)")
     _add_reader_options(p)
     p.add_argument("--plot", metavar="DIR", help="write P(phi) (with P_L and P_S) and P(s) as PNGs into DIR")
@@ -71,6 +78,10 @@ def _add_reader_options(p: argparse.ArgumentParser) -> None:
         if opt.group is not None and opt.group not in groups:
             groups[opt.group] = p.add_mutually_exclusive_group()
         target = p if opt.group is None else groups[opt.group]
+        if isinstance(opt.default, bool):
+            target.add_argument(opt.cli_flag, dest=opt.name, action="store_const", const=not opt.default,
+                                default=opt.default, help=opt.help)
+            continue
         extra = {"type": _typed(opt.parse)} if opt.parse is not None else {}
         target.add_argument(opt.cli_flag, dest=opt.name, metavar=opt.metavar, choices=opt.choices,
                             default=opt.default, help=opt.help, **extra)
@@ -140,7 +151,8 @@ def run(args: argparse.Namespace) -> int:
 
     with _caught_warnings() as caught:
         try:
-            pooled = analyze(packings(), region=args.region, jobs=args.jobs, progress=sys.stderr.isatty())
+            pooled = analyze(packings(), region=args.region, jobs=args.jobs, progress=sys.stderr.isatty(),
+                             allow_overlaps=args.allow_overlaps)
         except InputError as exc:
             if "no frames to pool" in str(exc):
                 selected = "" if args.frames == slice(None) else f" (--frames {frames_text(args.frames)})"
@@ -156,7 +168,8 @@ def run(args: argparse.Namespace) -> int:
         from ..store import write_analysis
 
         parameters = {"inputs": list(args.inputs), "format": args.format,
-                      "region": None if args.region is None else str(args.region), **options_json(_reader_options(args))}
+                      "region": None if args.region is None else str(args.region),
+                      "allow_overlaps": args.allow_overlaps, **options_json(_reader_options(args))}
         write_analysis(args.output, pooled, parameters=parameters, hashes=hashes)
     if args.plot is not None:
         write_plots(pooled, args.plot, bins=args.bins)

@@ -40,7 +40,6 @@ def add_parser(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..stats import measure, pool
     from ..store import write_analysis
 
     start = time.perf_counter()
@@ -58,7 +57,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"granopack run: error: {exc}", file=sys.stderr)
         return 1
     analysis_start = time.perf_counter()
-    pooled = pool([measure(result.packing())])
+    pooled = result.stats()
     write_analysis(result.run_dir / ANALYSIS_NAME, pooled, parameters={
         "generator": "granopack run", "engine": result.engine, "growth": params.to_dict(),
         "max_overlap_rs": result.max_overlap_rs, "phi_global": result.phi,

@@ -190,6 +190,7 @@ def read_lammps_dump(
     *,
     radius_column: str | None = None,
     radius_map: Mapping[int, float] | None = None,
+    radius_map_overrides: bool = False,
     frames: slice | int = slice(None),
     length_unit: str | None = None,
     truncated: str = "warn",
@@ -206,7 +207,10 @@ def read_lammps_dump(
         halved. Default: ``radius`` if present, else ``diameter``.
     radius_map : mapping of int to float, optional
         Radius of each atom type, for dumps without a radius column. Exclusive with
-        `radius_column`.
+        `radius_column`; a dump with a ``radius`` or ``diameter`` column is refused unless
+        `radius_map_overrides`.
+    radius_map_overrides : bool
+        Let `radius_map` replace the dump's own ``radius``/``diameter`` column.
     frames : slice or int
         Which complete frames to read, 0-based, negative indices counted from the end (they
         need one extra pass over the file to count the frames).
@@ -238,15 +242,16 @@ def read_lammps_dump(
         unknown column or atom type, non-numeric or non-finite fields, zero atoms, a 3D dump
         (z not constant), ... naming the file, frame and line.
     """
-    radius_map = _check_radius_options(radius_column, radius_map)
+    radius_map = _check_radius_options(radius_column, radius_map, radius_map_overrides)
     choice(truncated, "truncated", TRUNCATED.choices)
     choice(backend, "backend", BACKEND.choices)
     wanted = FrameSelection(frames)
     # options are checked now; the file is opened on the first frame asked for
-    return _read_lammps_dump(os.fspath(path), radius_column, radius_map, wanted, length_unit, truncated, backend)
+    return _read_lammps_dump(os.fspath(path), radius_column, radius_map, radius_map_overrides, wanted, length_unit,
+                             truncated, backend)
 
 
-def _read_lammps_dump(name, radius_column, radius_map, wanted, length_unit, truncated, backend):
+def _read_lammps_dump(name, radius_column, radius_map, overrides, wanted, length_unit, truncated, backend):
     with Lines(name) as lines:
         if lines.empty:
             raise InputError(f"{name} is empty; expected a LAMMPS dump")
@@ -267,7 +272,7 @@ def _read_lammps_dump(name, radius_column, radius_map, wanted, length_unit, trun
 
         try:
             for _, (frame, body) in selected(wanted, scan, at):
-                yield _lammps_packing(name, frame, body, radius_column, radius_map, length_unit, mda)
+                yield _lammps_packing(name, frame, body, radius_column, radius_map, overrides, length_unit, mda)
         finally:
             if mda is not None:
                 mda.close()
@@ -287,9 +292,14 @@ def _complete(stream, truncated: str, name: str):
             warnings.warn(msg + "; skipped it", TruncatedFrameWarning, stacklevel=3)
 
 
-def _check_radius_options(radius_column, radius_map):
+def _check_radius_options(radius_column, radius_map, overrides=False):
     if radius_column is not None and radius_map is not None:
         raise InputError("give either radius_column or radius_map, not both")
+    if not isinstance(overrides, bool):
+        raise InputError(f"radius_map_overrides must be True or False, got {overrides!r}", key="radius_map_overrides")
+    if overrides and radius_map is None:
+        raise InputError("radius_map_overrides (--radius-map-overrides) goes with a radius_map (--radius-map TYPE=R,...)",
+                         key="radius_map_overrides")
     if radius_column is not None and not (isinstance(radius_column, str) and radius_column):
         raise InputError(f"radius_column must be a column name, got {radius_column!r}")
     if radius_map is None:
@@ -324,7 +334,7 @@ def parse_radius_map(text: str) -> dict[int, float]:
     return _check_radius_options(None, out)
 
 
-def _lammps_packing(name, frame: _Frame, body, radius_column, radius_map, length_unit, mda) -> Packing:
+def _lammps_packing(name, frame: _Frame, body, radius_column, radius_map, overrides, length_unit, mda) -> Packing:
     cols = frame.columns
     src = Provenance(file=name, frame=frame.index, timestep=frame.timestep)
     here = src.where(frame.atoms_line - 1)
@@ -340,6 +350,11 @@ def _lammps_packing(name, frame: _Frame, body, radius_column, radius_map, length
     if radius_map is not None:
         if "type" not in col:
             raise InputError(f"{here}radius_map needs a 'type' column; the columns are {' '.join(cols)}")
+        own = next((c for c in ("radius", "diameter") if c in col), None)
+        if own is not None and not overrides:
+            raise InputError(
+                f"{here}the dump has a {own!r} column, which the radius map would override; drop the map "
+                "(--radius-map) to use the column, or give --radius-map-overrides to use the map", key="radius_map")
         rcol = None
     elif radius_column is not None:
         if radius_column not in col:
@@ -564,6 +579,8 @@ RADIUS_COLUMN = Option("radius_column", None, "dump column holding radii (defaul
 RADIUS_MAP = Option("radius_map", None, "radius of each atom type, for dumps without a radius column, e.g. "
                     "1=0.43,2=0.29", metavar="TYPE=R,...", parse=parse_radius_map, group="radius",
                     to_json=lambda m: {str(k): v for k, v in (m or {}).items()} or None)
+RADIUS_MAP_OVERRIDES = Option("radius_map_overrides", False, "let --radius-map replace the dump's own radius or "
+                              "diameter column (without it such a dump is refused)")
 TRUNCATED = Option("truncated", "warn", "a truncated last frame: skip it with a warning, or refuse the file",
                    choices=("warn", "error"), flag=False, ignored_elsewhere=True)
 BACKEND = Option("backend", "native", "LAMMPS dump parser: granopack's NumPy reader (default) or MDAnalysis' "
@@ -572,4 +589,4 @@ BACKEND = Option("backend", "native", "LAMMPS dump parser: granopack's NumPy rea
 
 FORMAT = Format(name="lammps", description="LAMMPS dumps", read=read_lammps_dump,
                 sniff=lambda line: line.startswith(b"ITEM:"),
-                options=(RADIUS_COLUMN, RADIUS_MAP, TRUNCATED, BACKEND))
+                options=(RADIUS_COLUMN, RADIUS_MAP, RADIUS_MAP_OVERRIDES, TRUNCATED, BACKEND))

@@ -39,7 +39,8 @@ class Option:
         The keyword (``radius_map``); the command-line flag is ``--radius-map``.
     default : object
         The value meaning "not given" (a format that does not accept the option refuses any
-        other value, unless `ignored_elsewhere`).
+        other value, unless `ignored_elsewhere`). A bool default (False) makes the flag a
+        switch that takes no value.
     help : str
         Command-line help.
     metavar : str, optional
