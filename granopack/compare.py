@@ -25,6 +25,7 @@ from . import _figures
 from .errors import InputError
 from .families import GAP_FAMILIES, Empirical, predict_laws, sweep_families
 from .granocentric import ModelResult, Sweep, simulate, sweep
+from .stats import radius_distribution
 
 __all__ = ["Comparison", "compare", "compare_runs", "plot_neighbours", "plot_pdf", "plot_variance_plane",
            "predict_families", "sweep_range"]
@@ -181,8 +182,7 @@ def compare_runs(pooled, source: str, *, radii=None, weights=None, samples: int 
         if phi.size == 0 or gaps.size == 0:
             raise InputError(f"{where} has {phi.size} phi and {gaps.size} gap samples; expected some of each")
         if radii is None:
-            run_radii, counts = np.unique(pooled.phi_radii[k0:k1], return_counts=True)
-            run_radii, run_weights = run_radii[::-1], counts[::-1]  # largest first, as the paper's 43, 29
+            run_radii, run_weights = radius_distribution(pooled.phi_radii[k0:k1])
         else:
             run_radii, run_weights = radii, weights
         try:

@@ -22,7 +22,7 @@ from __future__ import annotations
 import math
 import numbers
 from dataclasses import dataclass
-from typing import Callable
+from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 
@@ -30,7 +30,10 @@ from . import _checks
 from ._registry import Registry
 from .errors import InputError
 
-__all__ = ["Contact", "Delta", "Empirical", "Exponential", "GAP_FAMILIES", "GapFamily", "family", "from_spec",
+if TYPE_CHECKING:  # the model never reads files: `load` is handed in, this is its return type
+    from .stats import Measured
+
+__all__ = ["Contact", "Delta", "Empirical", "Exponential", "GAP_FAMILIES", "GapFamily", "GapSpec", "family", "from_spec",
            "measured_families", "predict_laws", "register", "sweep_families", "usage"]
 
 
@@ -346,7 +349,24 @@ def predict_laws(measured: Empirical, r_small: float, names=None) -> dict[str, _
     return {k: family(k, among=measured_families()).from_measured(measured, r_small) for k in names}
 
 
-def from_spec(spec: str, *, load: Callable[[str], tuple], negative: str = "error", key: str = "--gaps") -> _Gaps:
+@dataclass(frozen=True)
+class GapSpec:
+    """What a ``--gaps`` spec names: the gap law and, for ``NAME:FILE.h5``, the file's measurement.
+
+    Attributes
+    ----------
+    law : gap law
+        What :func:`granopack.granocentric.simulate` draws gaps from (length unit of the radii).
+    measured : granopack.stats.Measured or None
+        What `load` read (gaps, r_S and the measured P(r): ``radii``, ``weights``), so the model
+        can use the file's own radii; None for a spec of numbers.
+    """
+
+    law: _Gaps
+    measured: Measured | None = None
+
+
+def from_spec(spec: str, *, load: Callable[[str], Measured], negative: str = "error", key: str = "--gaps") -> GapSpec:
     """A gap law from a spec ``NAME:P1[:P2...]`` (numbers) or ``NAME:FILE.h5`` (measured gaps).
 
     Parameters
@@ -355,12 +375,18 @@ def from_spec(spec: str, *, load: Callable[[str], tuple], negative: str = "error
         E.g. ``"delta:3.5"``, ``"contact:0.1:2"``, ``"empirical-cut:run.h5"``. The older
         ``"empirical:FILE.h5:cut"`` still means ``"empirical-cut:FILE.h5"``.
     load : callable
-        ``load(path) -> (gaps, r_small)``: reads measured gaps (the CLI passes
+        ``load(path) -> granopack.stats.Measured`` (anything with ``gaps`` and ``r_small``, in
+        one length unit, and ``radii``, ``weights``): reads a measurement (the CLI passes
         :func:`granopack.store.read_gaps`; this module never reads files).
     negative : {"error", "clip", "drop"}
         What to do with negative measured gaps (see `Empirical`).
     key : str
         Where the spec came from, for messages.
+
+    Returns
+    -------
+    GapSpec
+        The law, and what `load` returned if the spec names a file.
     """
     name, _, rest = _checks.string(spec, key).partition(":")
     if name == "empirical" and rest.endswith(":cut"):
@@ -374,7 +400,7 @@ def from_spec(spec: str, *, load: Callable[[str], tuple], negative: str = "error
             numbers = None
         if numbers is not None and len(numbers) == len(fam.parameters):
             try:
-                return fam.make(*numbers)
+                return GapSpec(fam.make(*numbers))
             except InputError as exc:
                 raise exc.at(f"{key} {spec!r}") from None
         if numbers is not None or fam.from_measured is None:
@@ -382,11 +408,12 @@ def from_spec(spec: str, *, load: Callable[[str], tuple], negative: str = "error
     if not rest:
         raise InputError(f"{key} {spec!r}: expected {_usage(fam)}", key=key)
     try:
-        gaps, r_small = load(rest)
+        measured = load(rest)
     except InputError as exc:
         raise InputError(f"{key} {spec!r}: expected {_usage(fam)}; {exc}", key=key) from None
     try:
-        return fam.from_measured(Empirical(gaps, negative=negative), float(r_small))
+        return GapSpec(fam.from_measured(Empirical(measured.gaps, negative=negative), float(measured.r_small)),
+                       measured)
     except InputError as exc:
         hint = " (see --negative-gaps)" if "negative" in str(exc) else ""
         raise InputError(f"{key} {spec!r}: {exc}{hint}", key=key) from None

@@ -46,7 +46,7 @@ from .io import Packing, Provenance
 from .tessellation import laguerre
 
 __all__ = ["Region", "FrameStats", "FrameInfo", "PooledStats", "Histogram", "OverlapWarning", "measure", "pool",
-           "analyze", "parse_region", "SUMMARY_KEYS", "MAX_EMPTY_FRACTION"]
+           "analyze", "parse_region", "radius_distribution", "Measured", "SUMMARY_KEYS", "MAX_EMPTY_FRACTION"]
 
 #: The keys of :meth:`PooledStats.summary` (and of ``granopack analyze --json``), in table order.
 SUMMARY_KEYS = ("phi_mean", "phi_var", "s_mean_rs", "s_std_rs", "n_mean", "n_particles", "n_empty", "n_frames")
@@ -308,6 +308,48 @@ def _refuse_implausible(packing: Packing, n_empty: int) -> None:
     raise InputError(f"{packing.source.where()}{what}; radii typed as diameters, or the wrong radius column? "
                      "If the disks really overlap this much, give --allow-overlaps (allow_overlaps=True)",
                      key="allow_overlaps")
+
+
+def radius_distribution(radii) -> tuple[np.ndarray, np.ndarray]:
+    """The measured P(r): the distinct radii, largest first (as the paper's 43, 29), and how
+    many samples have each.
+
+    Parameters
+    ----------
+    radii : (K,) array_like of float
+        One radius per counted particle (length unit), e.g. ``PooledStats.phi_radii``.
+
+    Returns
+    -------
+    radii : (R,) float64
+        Distinct radii, descending (length unit).
+    counts : (R,) int64
+        Number of samples of each.
+    """
+    values, counts = np.unique(np.asarray(radii, dtype=np.float64), return_counts=True)
+    return values[::-1], counts[::-1]
+
+
+@dataclass(frozen=True)
+class Measured:
+    """What the granocentric model takes from a measured packing: its gaps and its P(r).
+
+    Attributes
+    ----------
+    gaps : (M,) float64
+        Every counted edge-to-edge gap s (length unit).
+    r_small : float
+        r_S, the smallest radius (length unit).
+    radii : (R,) float64
+        Distinct radii of the counted particles, largest first (length unit).
+    weights : (R,) int64
+        How many counted particles have each radius.
+    """
+
+    gaps: np.ndarray
+    r_small: float
+    radii: np.ndarray
+    weights: np.ndarray
 
 
 def _pair_types(ids, types, kp) -> np.ndarray:

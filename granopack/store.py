@@ -21,7 +21,7 @@ from .box import Box
 from ._files import atomic_h5
 from .errors import InputError
 from .io import Provenance
-from .stats import SUMMARY_KEYS, FrameInfo, PooledStats
+from .stats import SUMMARY_KEYS, FrameInfo, Measured, PooledStats, radius_distribution
 
 __all__ = ["FORMAT", "SCHEMA_VERSION", "Analysis", "Run", "write_analysis", "read_analysis", "read_gaps",
            "sha256_file", "PointResult", "write_point", "read_point", "write_campaign",
@@ -314,8 +314,8 @@ def _scalar(value):
     return value
 
 
-def read_gaps(path) -> tuple[np.ndarray, float]:
-    """The pooled gaps and r_S of an analysis file (for ``granopack model --gaps empirical:``).
+def read_gaps(path) -> Measured:
+    """The pooled gaps, r_S and P(r) of an analysis file (for ``granopack model --gaps empirical:``).
 
     Parameters
     ----------
@@ -324,11 +324,12 @@ def read_gaps(path) -> tuple[np.ndarray, float]:
 
     Returns
     -------
-    gaps : (M,) float64
-        Every counted edge-to-edge gap s of every frame of every run, in the length unit of
-        the data (``/summary`` attribute ``length_unit``).
-    r_small : float
-        r_S, the smallest radius of all particles analysed, same unit.
+    Measured
+        ``gaps``: every counted edge-to-edge gap s of every frame of every run, in the length
+        unit of the data (``/summary`` attribute ``length_unit``); ``r_small``: r_S, the
+        smallest radius of all particles analysed; ``radii``, ``weights``: the measured P(r),
+        the distinct radii of the counted particles (largest first, same unit) and how many
+        have each, as ``compare`` uses it.
 
     Raises
     ------
@@ -339,6 +340,7 @@ def read_gaps(path) -> tuple[np.ndarray, float]:
     with _open(path) as h5:
         try:
             parts = [h5["runs"][r]["pairs"]["gap"][()] for r in sorted(h5["runs"])]
+            radii = [h5["runs"][r]["particles"]["radius"][()] for r in sorted(h5["runs"])]
             r_small = float(h5["summary"].attrs["r_small"])
         except (KeyError, ValueError, TypeError, OSError) as exc:
             raise InputError(f"{name} is damaged: {exc}; expected the layout of docs/hdf5.md") from None
@@ -347,7 +349,8 @@ def read_gaps(path) -> tuple[np.ndarray, float]:
         raise InputError(f"{name} holds no gap samples")
     if not (math.isfinite(r_small) and r_small > 0):
         raise InputError(f"{name} has r_small = {r_small!r}; expected a radius > 0")
-    return gaps, r_small
+    sizes, counts = radius_distribution(np.concatenate(radii))
+    return Measured(gaps=gaps, r_small=r_small, radii=sizes, weights=counts)
 
 
 def summary_of(path) -> dict:

@@ -80,7 +80,8 @@ def test_output_file_and_read_gaps(tmp_path, capsys):
     dump = hex_dump(tmp_path / "hex.dump", gaps=(0.1, 0.5), radius=2.0)
     out = tmp_path / "res.h5"
     got, _ = run_json(capsys, dump, "-o", out, "--length-unit", "mm")
-    gaps, r_small = read_gaps(out)
+    m = read_gaps(out)
+    gaps, r_small = m.gaps, m.r_small
     assert r_small == 2.0
     np.testing.assert_allclose(np.sort(gaps), np.repeat([0.1, 0.5], 108), rtol=1e-12)
     back = read_analysis(out)

@@ -130,3 +130,40 @@ def test_samples_are_bounded_so_memory_stays_within_a_laptop(capsys):
         main(["model", "--gaps", "delta:1", "--samples", "1000000000"])
     assert exc.value.code == 2
     assert "argument --samples: expected <= 100000000" in capsys.readouterr().err
+
+
+def _analysed(tmp_path, radii=None):
+    """A touching triangular lattice of r = 0.5 disks (φ = π/√12 by construction), analysed into an HDF5 file;
+    `radii` replaces some radii (same centres) for a bidisperse P(r)."""
+    from factories import dump_frame, hexagonal_lattice, write_text
+
+    pos, rad, box = hexagonal_lattice(6, 6, radius=0.5)
+    if radii is not None:
+        rad = np.asarray(radii, float)
+    dump = write_text(tmp_path / "hex.dump", dump_frame(pos, rad, box.lo, box.hi))
+    out = tmp_path / "hex.h5"
+    assert main(["analyze", str(dump), "-o", str(out), "--json"]) == 0
+    return out
+
+
+def test_empirical_gaps_come_with_the_files_own_radii(tmp_path, capsys):
+    h5 = _analysed(tmp_path)
+    capsys.readouterr()
+    out = run_json(capsys, "--gaps", f"empirical:{h5}", "--samples", "500")
+    assert out["radii"] == [0.5] and out["weights"] == [1.0]
+    assert out["phi_mean"] == pytest.approx(math.pi / math.sqrt(12), abs=1e-9)  # the lattice's own φ
+    paper = run_json(capsys, "--gaps", f"empirical:{h5}", "--radii", "43,29", "--samples", "500")
+    assert paper["radii"] == [43.0, 29.0] and abs(paper["phi_mean"] - out["phi_mean"]) > 0.01  # --radii still wins
+
+
+def test_empirical_weights_are_the_measured_frequencies_as_compare_uses_them(tmp_path, capsys):
+    rad = np.where(np.arange(36) % 3 == 0, 0.3, 0.5)  # 12 small, 24 large
+    h5 = _analysed(tmp_path, rad)
+    capsys.readouterr()
+    out = run_json(capsys, "--gaps", f"empirical:{h5}", "--samples", "500")
+    assert out["radii"] == [0.5, 0.3]
+    assert np.allclose(np.asarray(out["weights"]) / sum(out["weights"]), [24 / 36, 12 / 36])
+    assert main(["compare", str(h5), "--samples", "500", "--json"]) == 0
+    run = json.loads(capsys.readouterr().out)["runs"][0]
+    assert run["radii"] == out["radii"]
+    assert np.allclose(np.asarray(run["weights"]) / sum(run["weights"]), np.asarray(out["weights"]) / sum(out["weights"]))

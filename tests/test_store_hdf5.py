@@ -54,7 +54,8 @@ def test_round_trip_keeps_every_sample_and_frame(tmp_path):
 def test_read_gaps_returns_the_pooled_gaps_and_r_small(tmp_path):
     out = tmp_path / "g.h5"
     write_analysis(out, lattice_frames())
-    gaps, r_small = read_gaps(out)
+    m = read_gaps(out)
+    gaps, r_small = m.gaps, m.r_small
     assert r_small == 0.5
     expected = np.concatenate([np.full(48, 0.2), np.full(48, 0.4), np.full(18, 1.0)])
     np.testing.assert_allclose(np.sort(gaps), np.sort(expected), rtol=1e-12)

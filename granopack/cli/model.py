@@ -36,9 +36,11 @@ def add_parser(sub) -> None:
     p.add_argument("--to", dest="s_to", type=number(float, 0.0), metavar="S1", help="last mean gap of --sweep")
     p.add_argument("--steps", type=number(int, 1, 10_000), metavar="K", help="number of mean gaps of --sweep")
     p.add_argument("--radii", type=numbers, default=None, metavar="R1,R2,...",
-                   help="radii of P(r) (default 43,29, the paper's)")
+                   help="radii of P(r) (default: with --gaps NAME:FILE.h5 the file's measured radii and their "
+                   "frequencies, as compare uses them; else 43,29, the paper's)")
     p.add_argument("--weights", type=numbers, default=None, metavar="W1,W2,...",
-                   help="relative number of each radius (default 1,2 with the default radii, else equal)")
+                   help="relative number of each radius (default 1,2 with the paper's radii, the measured "
+                   "frequencies with a file's, else equal)")
     _model_options(p, samples="Monte Carlo cells (per sweep step); default 10000 as the paper")
     p.add_argument("--plot", metavar="DIR", help="write PNGs: P(phi) for --gaps; sigma^2(phi) and n(phi) for --sweep")
     add_json_flag(p)
@@ -63,7 +65,7 @@ def _model_options(p, *, samples: str) -> None:
 
 
 def parse_gaps(spec: str, negative: str = "error"):
-    """A gap distribution from a ``--gaps`` spec (see :func:`granopack.families.from_spec`)."""
+    """The gap law (and a file's measurement) of a ``--gaps`` spec (see :func:`granopack.families.from_spec`)."""
     from ..store import read_gaps  # the model stage never reads files; the CLI hands it the reader
 
     return from_spec(spec, load=read_gaps, negative=negative)
@@ -87,7 +89,10 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _single(args, radii, weights, common) -> int:
-    gaps = parse_gaps(args.gaps, args.negative_gaps)
+    spec = parse_gaps(args.gaps, args.negative_gaps)
+    gaps = spec.law
+    if radii is None and spec.measured is not None:  # the file's own P(r), as compare uses it
+        radii, weights = spec.measured.radii, spec.measured.weights
     res = simulate(gaps, radii, weights, **common)
     out = {**res.summary(), "gaps": repr(gaps), "redistribute": res.redistribute,
            "construction": res.construction, "radii": res.radii.tolist(), "weights": res.weights.tolist()}
