@@ -356,7 +356,12 @@ def read_gaps(path) -> Measured:
 def summary_of(path) -> dict:
     """The ``/summary`` attributes of an analysis file (the analyze ``--json`` keys + r_small)."""
     with _open(path) as h5:
-        return {k: _scalar(h5["summary"].attrs[k]) for k in SUMMARY_KEYS + ("r_small", "length_unit")}
+        attrs = h5["summary"].attrs
+        out = {k: _scalar(attrs[k]) for k in SUMMARY_KEYS + ("r_small", "length_unit") if k in attrs}
+        if "n_empty" not in out:  # files written before the summary held it: every frame group has it
+            out["n_empty"] = sum(int(f.attrs["n_empty"]) for run in h5["runs"].values()
+                                 for f in run["frames"].values())
+        return {k: out[k] for k in SUMMARY_KEYS + ("r_small", "length_unit")}
 
 
 # ------------------------------------------------------------------------- campaign files

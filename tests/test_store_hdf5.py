@@ -12,7 +12,7 @@ import pytest
 
 from datafiles import SQUARE4
 from factories import hexagonal_lattice, square_lattice
-from granopack import InputError, __version__
+from granopack import Box, InputError, __version__
 from granopack.io import Packing, Provenance, read_lammps_dump
 from granopack.stats import analyze, measure, pool
 from granopack.store import FORMAT, read_analysis, read_gaps, summary_of, write_analysis
@@ -173,3 +173,20 @@ def test_bad_output_paths(tmp_path):
         write_analysis(tmp_path, pooled)
     with pytest.raises(InputError, match="not JSON-serialisable"):
         write_analysis(tmp_path / "a.h5", pooled, parameters={"x": object()})
+
+
+def test_summary_of_a_file_written_before_the_summary_held_n_empty(tmp_path):
+    # schema 1 files of granopack <= 0.1 (2026-12-12) had n_empty in each frame group only
+    out = tmp_path / "old.h5"
+    # a 4 x 4 square lattice of touching disks, plus a small disk inside one of them: its cell is hidden
+    grid = (np.stack(np.meshgrid(np.arange(4), np.arange(4)), -1).reshape(-1, 2) + 0.5).astype(float)
+    pos = np.vstack([grid, [[0.51, 0.5]]])
+    rad = np.array([0.5] * 16 + [0.05])
+    packing = Packing(pos, rad, np.ones(17, int), np.arange(17), Box(lo=(0, 0), hi=(4, 4), periodic=(True, True)),
+                      source=Provenance(file="a"))
+    write_analysis(out, pool([measure(packing, allow_overlaps=True)]))
+    expected = summary_of(out)["n_empty"]
+    assert expected == 1
+    with h5py.File(out, "r+") as h5:
+        del h5["summary"].attrs["n_empty"]
+    assert summary_of(out)["n_empty"] == expected
