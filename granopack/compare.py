@@ -115,8 +115,9 @@ def predict_families(gaps, r_small: float, radii=None, weights=None, *, names=No
 
     Parameters
     ----------
-    gaps : (K,) array_like of float
-        Measured edge-to-edge gaps s >= 0 (pooled), in the length unit of the radii.
+    gaps : (K,) array_like of float, or Empirical
+        Measured edge-to-edge gaps s >= 0 (pooled), in the length unit of the radii (an
+        `Empirical` is used as it is: its negative gaps are already handled).
     r_small : float
         r_S, the smallest radius: P^exp,cut keeps s < r_S.
     radii, weights : optional
@@ -137,7 +138,8 @@ def predict_families(gaps, r_small: float, radii=None, weights=None, *, names=No
     dict
         Family name -> ModelResult, in the order of `names`.
     """
-    laws = predict_laws(Empirical(gaps, negative=negative), r_small, names)
+    measured = gaps if isinstance(gaps, Empirical) else Empirical(gaps, negative=negative)
+    laws = predict_laws(measured, r_small, names)
     return {k: simulate(g, radii, weights, samples=samples, seed=seed, **options) for k, g in laws.items()}
 
 
@@ -186,14 +188,15 @@ def compare_runs(pooled, source: str, *, radii=None, weights=None, samples: int 
         else:
             run_radii, run_weights = radii, weights
         try:
-            models = predict_families(gaps, r_small, run_radii, run_weights, samples=samples, seed=seed,
-                                      negative=negative, **options)
+            measured_gaps = Empirical(gaps, negative=negative)
+            models = predict_families(measured_gaps, r_small, run_radii, run_weights, samples=samples, seed=seed,
+                                      **options)
         except InputError as exc:
-            hint = " (see --negative-gaps)" if "negative" in str(exc) else ""
+            hint = " (see --negative-gaps)" if exc.key == "negative" else ""
             raise InputError(f"{where}: {exc}{hint}") from None
         first = next(iter(models.values()))
         measured = {"phi_mean": float(phi.mean()), "phi_var": float(phi.var()),
-                    "s_mean": float(Empirical(gaps, negative=negative).mean), "r_small": float(r_small),
+                    "s_mean": float(measured_gaps.mean), "r_small": float(r_small),
                     "n_mean": float(pooled.neighbours[k0:k1].mean()), "n_particles": int(phi.size)}
         for k, v in zip(("phi_mean", "phi_var", "n_mean"), measured_points):
             v.append(measured[k])

@@ -216,10 +216,11 @@ class Empirical(_Gaps):
             if negative == "error":
                 raise InputError(
                     f"Empirical gaps must be >= 0: {self.n_negative} of {s.size} are negative "
-                    f"(min {s.min():.6g}; overlapping disks?); clip or drop them deliberately")
+                    f"(min {s.min():.6g}; overlapping disks?); clip or drop them deliberately", key="negative")
             s = np.maximum(s, 0.0) if negative == "clip" else s[~neg]
             if s.size == 0:
-                raise InputError(f"Empirical gaps: all {neg.size} gaps are negative, none left after dropping")
+                raise InputError(f"Empirical gaps: all {neg.size} gaps are negative, none left after dropping",
+                                 key="negative")
         if cut is not None:
             cut = _nonneg("Empirical cut", cut, allow_zero=False)
             kept = s[s < cut]
@@ -415,7 +416,7 @@ def from_spec(spec: str, *, load: Callable[[str], Measured], negative: str = "er
         return GapSpec(fam.from_measured(Empirical(measured.gaps, negative=negative), float(measured.r_small)),
                        measured)
     except InputError as exc:
-        hint = " (see --negative-gaps)" if "negative" in str(exc) else ""
+        hint = " (see --negative-gaps)" if exc.key == "negative" else ""
         raise InputError(f"{key} {spec!r}: {exc}{hint}", key=key) from None
 
 
