@@ -24,6 +24,7 @@ from .parameters import MAX_SEED, GrowthParameters
 from . import _checks
 from .errors import InputError
 from .families import measured_families
+from .granocentric import CONSTRUCTIONS, REDISTRIBUTIONS
 from .scheduling import LOCAL, BatchSettings, executor_kinds
 
 NAME = re.compile(r"[A-Za-z0-9_-]{1,64}")
@@ -215,9 +216,9 @@ def _campaign(path: Path, doc: dict, *, check_output: bool = True) -> Campaign:
         "gaps": gaps,
         "samples": _checks.integer(_value(mod, "model.samples", 10_000), "model.samples", 100, 10**8),
         "redistribute": _checks.choice(_value(mod, "model.redistribute", "paper"), "model.redistribute",
-                                       ("paper", "exact", "none")),
+                                       REDISTRIBUTIONS),
         "construction": _checks.choice(_value(mod, "model.construction", "half"), "model.construction",
-                                       ("half", "radical")),
+                                       CONSTRUCTIONS),
     }
 
     executor = dict(_table(doc, "executor", default={}))

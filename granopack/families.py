@@ -33,8 +33,12 @@ from .errors import InputError
 if TYPE_CHECKING:  # the model never reads files: `load` is handed in, this is its return type
     from .stats import Measured
 
-__all__ = ["Contact", "Delta", "Empirical", "Exponential", "GAP_FAMILIES", "GapFamily", "GapSpec", "family", "from_spec",
+__all__ = ["Contact", "Delta", "Empirical", "Exponential", "GAP_FAMILIES", "GapFamily", "GapSpec", "NEGATIVE_GAPS", "family", "from_spec",
            "measured_families", "predict_laws", "register", "sweep_families", "usage"]
+
+
+#: What `Empirical` does with negative measured gaps (overlaps): refuse, clip to 0, drop them.
+NEGATIVE_GAPS = ("error", "clip", "drop")
 
 
 def _nonneg(name: str, value, *, allow_zero: bool = True) -> float:
@@ -209,7 +213,7 @@ class Empirical(_Gaps):
         bad = ~np.isfinite(s)
         if bad.any():
             raise InputError(f"Empirical gaps must be finite: {int(bad.sum())} of {s.size} are NaN or infinite")
-        negative = _checks.choice(negative, "negative", ("error", "clip", "drop"))
+        negative = _checks.choice(negative, "negative", NEGATIVE_GAPS)
         neg = s < 0
         self.n_negative = int(neg.sum())
         if self.n_negative:

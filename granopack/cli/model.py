@@ -11,7 +11,7 @@ import os
 import sys
 
 from ..errors import InputError
-from ..families import GAP_FAMILIES, from_spec, sweep_families, usage
+from ..families import GAP_FAMILIES, NEGATIVE_GAPS, from_spec, sweep_families, usage
 from ..granocentric import CONSTRUCTIONS, REDISTRIBUTIONS, simulate, sweep
 from ._common import add_json_flag, number, numbers, print_json, print_table
 
@@ -58,7 +58,7 @@ def _model_options(p, *, samples: str) -> None:
                    "rescale to 2 pi, none")
     p.add_argument("--construction", choices=CONSTRUCTIONS, default="half",
                    help="cell boundary at the half gap (default) or the radical (Voronoi-like) distance")
-    p.add_argument("--negative-gaps", choices=("error", "clip", "drop"), default="clip",
+    p.add_argument("--negative-gaps", choices=NEGATIVE_GAPS, default="clip",
                    help="negative measured gaps (overlaps): clip to 0, i.e. count them as contacts "
                    "(default, as campaigns do), drop them, or refuse the file (error)")
     p.add_argument("--jobs", type=number(int, 1, 256), default=1, help="worker processes (default 1)")

@@ -1,7 +1,7 @@
 """PBS Pro / OpenPBS: ``qsub``, ``qstat``, ``qdel``; ``-J`` takes one range, not a list.
 
 No PBS server runs here: the commands are exercised against fake ``qsub`` / ``qstat`` programs
-(tests/test_scheduler_pbs.py), the scripts against reference output.
+(tests/test_campaign_pbs.py, tests/test_scheduler_settings.py), the scripts against reference output.
 """
 from __future__ import annotations
 
