@@ -19,8 +19,8 @@ import tomllib
 from pathlib import Path
 from typing import Any, Callable
 
-from .engines import ENGINES
-from .parameters import MAX_SEED, GrowthParameters
+from .engines import DEFAULT_TIMEOUT_S, ENGINES, engine_command, resolve
+from .parameters import MAX_SEED, TARGETS, GrowthParameters
 from . import _checks
 from .errors import InputError
 from .families import measured_families
@@ -79,6 +79,7 @@ class Campaign:
     analysis: dict
     model: dict
     executor: dict
+    engine_command: tuple[str, ...] | None = None
 
     @property
     def points(self) -> list[Point]:
@@ -92,7 +93,7 @@ class Campaign:
                 for replica in range(self.replicas):
                     base = {**self.engine_params, **swept}
                     seed = derive_seed(self.seed, self.engine, base, replica)
-                    params = GrowthParameters(**base, seed=seed)
+                    params = resolve(GrowthParameters(**base, seed=seed), self.engine)
                     key = point_key(self.engine, params, self.analysis, self.model)
                     out.append(Point(len(out), key, self.engine, params, replica, swept))
         return out
@@ -162,15 +163,16 @@ def _campaign(path: Path, doc: dict, *, check_output: bool = True) -> Campaign:
     output = output if output.is_absolute() else (path.resolve().parent / output)
 
     eng = _table(doc, "engine")
-    _keys(eng, "engine", {"name", "timeout", "template_dir", *ENGINE_FIELDS}, required={"name"})
+    _keys(eng, "engine", {"name", "timeout", "template_dir", "command", *ENGINE_FIELDS}, required={"name"})
     engine = _checks.choice(_value(eng, "engine.name"), "engine.name", ENGINES)
-    timeout = _checks.number(_value(eng, "engine.timeout", 3600.0), "engine.timeout", 1.0, 7 * 24 * 3600.0)
+    timeout = _checks.number(_value(eng, "engine.timeout", DEFAULT_TIMEOUT_S), "engine.timeout", 1.0, 7 * 24 * 3600.0)
+    command = engine_command(eng["command"], "engine.command") if "command" in eng else None
     template_dir = None
     if "template_dir" in eng:
         template_dir = path.resolve().parent / _checks.string(eng["template_dir"], "engine.template_dir")
         if not template_dir.is_dir():
             raise InputError(f"engine.template_dir: {template_dir} is not a folder")
-    engine_params = {k: v for k, v in eng.items() if k not in ("name", "timeout", "template_dir")}
+    engine_params = {k: v for k, v in eng.items() if k not in ("name", "timeout", "template_dir", "command")}
 
     raw = doc.get("sweep", [{}])
     tables = raw if isinstance(raw, list) else [raw]
@@ -187,13 +189,15 @@ def _campaign(path: Path, doc: dict, *, check_output: bool = True) -> Campaign:
                 raise InputError(f"{where}.{k} has {len(values)} values; at most {MAX_POINTS}")
             if k in eng:
                 raise InputError(f"{k} is set in both [engine] and [{where}]; give it in one place")
-        if "n" not in eng and "n" not in table or "phi" not in eng and "phi" not in table:
-            raise InputError(f"engine.n and engine.phi (or {where}.n / {where}.phi) are required")
+        if "n" not in eng and "n" not in table or not any(t in eng or t in table for t in TARGETS):
+            raise InputError(f"engine.n and engine.phi or engine.phi_local (or {where}.n / {where}.phi / "
+                             f"{where}.phi_local) are required")
         firsts = {kk: vv[0] for kk, vv in table.items()}
-        _engine_params({**engine_params, **firsts}, lambda field: f"{where}.{field}[0]" if field in table else f"engine.{field}")
+        _engine_params(engine, {**engine_params, **firsts},
+                       lambda field: f"{where}.{field}[0]" if field in table else f"engine.{field}")
         for k, values in table.items():  # every value must make valid parameters on its own
             for i, value in enumerate(values):
-                _engine_params({**engine_params, **firsts, k: value}, lambda field: f"{where}.{k}[{i}]")
+                _engine_params(engine, {**engine_params, **firsts, k: value}, lambda field: f"{where}.{k}[{i}]")
         sweep.append(table)
     total = replicas * sum(math.prod(len(v) for v in t.values()) for t in sweep)
     if total > MAX_POINTS:
@@ -231,14 +235,14 @@ def _campaign(path: Path, doc: dict, *, check_output: bool = True) -> Campaign:
         executor = {"kind": kind, "jobs": jobs,
                     "batch": BatchSettings.from_table(executor, base_dir=path.resolve().parent, extra_keys=("jobs",))}
     return Campaign(path, name, seed, replicas, output, engine, engine_params, timeout, template_dir, sweep,
-                    analysis, model, executor)
+                    analysis, model, executor, command)
 
 
-def _engine_params(params: dict, where: Callable[[str], str]) -> GrowthParameters:
-    """GrowthParameters from `params`, or its InputError prefixed with where(field), the
-    field the error names (`InputError.field`)."""
+def _engine_params(engine: str, params: dict, where: Callable[[str], str]) -> GrowthParameters:
+    """GrowthParameters from `params`, resolved for `engine`, or its InputError prefixed with
+    where(field), the field the error names (`InputError.field`)."""
     try:
-        return GrowthParameters(**params, seed=1)
+        return resolve(GrowthParameters(**params, seed=1), engine)
     except InputError as exc:
         raise exc.at(where(exc.field)) from None
 

@@ -24,10 +24,12 @@ rendering context is checked again to hold only numbers before any template sees
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import numbers
 import os
 import re
+import shlex
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Mapping
@@ -36,23 +38,35 @@ from . import _checks, _templating
 from ._checks import Alphabet
 from ._registry import Registry
 from .errors import InputError
-from .parameters import MAX_SEED, MIN_BOX_RADII, GrowthParameters
+from .parameters import (
+    MAX_SEED, MIN_BOX_RADII, PHI_LOCAL_BOX, PHI_LOCAL_CORRECTIONS, PHI_LOCAL_TOLERANCE, GrowthParameters,
+)
 
 __all__ = [
+    "DEFAULT_TIMEOUT_S",
     "ENGINES",
     "MAX_SEED",
     "Engine",
     "GrowthParameters",
+    "engine_command",
     "lookup",
     "register",
     "render",
     "render_context",
+    "resolve",
 ]
+
+#: The wall-clock limit of one engine run when none is given (``granopack run --timeout``,
+#: ``granopack.runners.run``, a campaign's ``engine.timeout``), in seconds.
+DEFAULT_TIMEOUT_S = 3600.0
 
 #: Neighbour skin of LAMMPS and Verlet distance of YADE's collider, in units of r_S.
 SKIN_RS = 0.3
 
 _NAME = Alphabet("lowercase letters, digits and _ -", r"a-z0-9_\-", "a-z", 32)
+#: One word of a user's engine command (``mpirun -np 4 lmp_mpi``): no shell syntax can get in.
+_WORD = Alphabet("letters, digits and _ - . / = : , + @ %", r"A-Za-z0-9_\-./=:,+@%", r"A-Za-z0-9_\-./=:,+@%", 256)
+MAX_COMMAND_WORDS = 32
 
 #: ``find(binary)`` -> the absolute path of `binary` (or the user's replacement for it).
 Finder = Callable[[str], str]
@@ -78,13 +92,20 @@ class Engine:
     context : callable
         ``context(params) -> dict``: the numbers the template needs beyond the shared ones of
         :func:`render_context` (masses, model constants). Numbers only.
-    command : callable
-        ``command(engine, np, find) -> argv``: the argument list run in the run folder, with
-        `np` ranks (1 unless `supports_mpi`); `find(binary)` resolves each binary it names
-        (a missing one is an error naming its package).
+    launcher : callable
+        ``launcher(np, find) -> argv``: the words that start the engine with `np` ranks (1
+        unless `supports_mpi`): ``[lmp]``, ``[mpirun, -np, K, ..., lmp]``; `find(binary)`
+        resolves each binary it names (a missing one is an error naming its package). A run's
+        own engine command (:func:`engine_command`) replaces it.
+    arguments : callable
+        ``arguments(engine) -> list of str``: the words after the launcher (``-in in.ls ...``);
+        the command run in the run folder is ``launcher + arguments``.
     binaries : dict
-        ``{binary: Debian package or None}``: the binaries `command` may ask `find` for; a run
+        ``{binary: Debian package or None}``: the binaries `launcher` may ask `find` for; a run
         can replace each by a name or path (``mpirun="/opt/openmpi/bin/mpirun"``).
+    dampings : tuple of str
+        The damping modes the engine's template implements (of ``parameters.DAMPINGS``); the
+        first is its default.
     failure : re.Pattern
         A line of the output that fails the run even when the exit code is 0 (its first
         group is the line quoted in the error).
@@ -106,9 +127,11 @@ class Engine:
     output_name: str
     log_name: str
     context: Callable[[GrowthParameters], dict]
-    command: Callable[["Engine", int, Finder], list[str]]
+    launcher: Callable[[int, Finder], list[str]]
+    arguments: Callable[["Engine"], list[str]]
     binaries: Mapping[str, "str | None"]
     failure: re.Pattern
+    dampings: tuple[str, ...] = ("viscous",)
     environment: Callable[[dict, "Path | None"], dict] = lambda env, scratch: env
     scratch_name: str | None = None
     supports_mpi: bool = False
@@ -134,6 +157,53 @@ def register(record: Engine) -> Engine:
 def lookup(name) -> Engine:
     """The record of engine `name`; an :class:`InputError` naming the choices for any other."""
     return ENGINES.lookup(name)
+
+
+def resolve(params: GrowthParameters, engine_name: str) -> GrowthParameters:
+    """`params` with the engine's defaults filled in (``damping``), or an :class:`InputError`
+    for what the engine does not offer.
+
+    Every run renders and records resolved parameters, so ``parameters.json`` and a campaign
+    point's key name the damping that ran.
+    """
+    record = lookup(engine_name)
+    if not isinstance(params, GrowthParameters):
+        raise InputError(f"params must be a GrowthParameters, got {type(params).__name__}", key="params")
+    if params.damping is None:
+        return dataclasses.replace(params, damping=record.dampings[0])  # checked again (eta < 1 if local)
+    if params.damping not in record.dampings:
+        raise InputError(f"damping {params.damping!r} is not offered by {record.name}; it offers "
+                         f"{', '.join(record.dampings)}", key="damping")
+    return params
+
+
+def engine_command(command, key: str = "engine command") -> tuple[str, ...]:
+    """A user's engine command (``"mpirun -np 4 lmp_mpi"``, ``"srun lmp"``) as a checked argument list.
+
+    A string is split as a shell would split words (``shlex.split``) but never reaches a shell;
+    a list or tuple is taken as the words. Each word must be made of letters, digits and
+    ``_ - . / = : , + @ %`` (no quotes, ``;``, ``|``, ``$``, spaces inside a word, ...), at most
+    32 words of 256 characters. The runner resolves the first word on PATH and appends the
+    engine's own arguments.
+
+    Raises
+    ------
+    InputError
+        Naming `key`, the offending word and character.
+    """
+    if isinstance(command, (list, tuple)):
+        words = list(command)
+    else:
+        text = _checks.string(command, key)
+        try:
+            words = shlex.split(text)
+        except ValueError as exc:
+            raise InputError(f"{key} must be words separated by spaces, got {text!r} ({exc})", key=key) from None
+    if not words:
+        raise InputError(f"{key} must name a program, got {command!r}", key=key)
+    if len(words) > MAX_COMMAND_WORDS:
+        raise InputError(f"{key} must have at most {MAX_COMMAND_WORDS} words, got {len(words)}", key=key)
+    return tuple(_checks.token(word, key, _WORD) for word in words)
 
 
 # --------------------------------------------------------------------------------------------
@@ -171,18 +241,28 @@ def render_context(params: GrowthParameters, engine_name: str) -> dict:
     Returns
     -------
     dict
-        Shared by every engine: ``p`` (the parameters), ``species``, ``counts``,
-        ``box_length``, ``r_small``, ``r_large``, ``skin``, ``seeds`` (one per species),
-        ``diameters``; then the record's :attr:`Engine.context` (for LAMMPS ``masses``,
-        ``density``, ``kn``, ``drag``; for YADE ``masses``, ``density``, ``young``,
-        ``poisson``, ``friction_angle``, ``cell_height``, ``drag_nu``). Numbers only.
+        Shared by every engine: ``p`` (the numeric parameters, resolved by :func:`resolve`;
+        ``p.phi`` or ``p.phi_local`` is None), ``local_damping`` (True for Cundall's damping),
+        ``species``, ``counts``, ``box_length``, ``box_phi``, ``r_small``, ``r_large``, ``skin``,
+        ``seeds`` (one per species), ``diameters``, and for a ``phi_local`` target
+        ``phi_local_tolerance``, ``phi_local_corrections`` and ``cell_margin`` (how far beyond
+        the box the periodic images must reach for every disk's whole Laguerre cell); then the
+        record's :attr:`Engine.context` (for LAMMPS ``masses``, ``density``, ``kn``, ``drag``;
+        for YADE ``masses``, ``density``, ``young``, ``poisson``,
+        ``friction_angle``, ``cell_height``, ``drag_nu``). Numbers and booleans only.
     """
     record = lookup(engine_name)
-    if not isinstance(params, GrowthParameters):
-        raise InputError(f"params must be a GrowthParameters, got {type(params).__name__}", key="params")
+    params = resolve(params, engine_name)
     rs = params.r_small
     ctx = {
-        "p": params.to_dict(),
+        "p": {k: v for k, v in params.to_dict().items() if k != "damping"},
+        "local_damping": params.damping == "local",
+        "box_phi": params.box_phi,
+        "phi_local_tolerance": PHI_LOCAL_TOLERANCE,
+        "phi_local_corrections": PHI_LOCAL_CORRECTIONS,
+        # every Voronoi neighbour is within 4 r_L in a dense packing, a few mean spacings in a
+        # loose one (the templates check that the cells tile the box)
+        "cell_margin": max(4.0 * params.r_large, 4.0 * math.sqrt(params.box_length**2 / params.n)) + SKIN_RS * rs,
         "species": len(params.radii),
         "counts": params.counts,
         "box_length": params.box_length,
@@ -242,15 +322,14 @@ def _lammps_context(p: GrowthParameters) -> dict:
     }
 
 
-def _lammps_command(record: Engine, np: int, find: Finder) -> list[str]:
+def _lammps_launcher(np: int, find: Finder) -> list[str]:
     # one rank runs lmp directly (no mpirun), which is deterministic
-    cmd = [find("lmp"), "-in", record.input_name, "-log", record.log_name, "-nocite"]
     if np == 1:
-        return cmd
+        return [find("lmp")]
     launcher = [find("mpirun"), "-np", str(np), "--bind-to", "none", "--mca", "mpi_yield_when_idle", "1"]
     if hasattr(os, "geteuid") and os.geteuid() == 0:
         launcher.append("--allow-run-as-root")
-    return launcher + cmd
+    return launcher + [find("lmp")]
 
 
 #: LAMMPS (Debian's ``lmp``, 20220106): ``lmp -in in.ls -log log.lammps -nocite`` in the run
@@ -267,9 +346,11 @@ LAMMPS = register(Engine(
     output_name="lammps.out",
     log_name="log.lammps",
     context=_lammps_context,
-    command=_lammps_command,
+    launcher=_lammps_launcher,
+    arguments=lambda record: ["-in", record.input_name, "-log", record.log_name, "-nocite"],
     binaries={"lmp": "lammps", "mpirun": "openmpi-bin"},
     failure=re.compile(r"^(ERROR\b.*|.*Lost atoms.*|.*MPI_ABORT was invoked.*)$", re.MULTILINE),
+    dampings=("viscous", "local"),
     environment=lambda env, scratch: env | {"OMPI_MCA_ess_singleton_isolated": "1"},
     supports_mpi=True,
 ))
@@ -325,8 +406,10 @@ YADE = register(Engine(
     output_name="yade.log",
     log_name="yade.log",
     context=_yade_context,
-    command=lambda record, np, find: [find("yade"), "-j", "1", "-n", "-x", record.input_name],
+    launcher=lambda np, find: [find("yade")],
+    arguments=lambda record: ["-j", "1", "-n", "-x", record.input_name],
     binaries={"yade": "yade"},
+    dampings=("local", "viscous"),
     failure=re.compile(
         r"^(ERROR\b.*|(?:[\w.]+(?:Error|Exception)|KeyboardInterrupt)(?::.*)?|.*Assertion `.*)$", re.MULTILINE),
     environment=_yade_environment,

@@ -177,7 +177,7 @@ def _run_claimed(campaign: Campaign, point: Point, folder: Path, ranks: int) -> 
     log_tail = ""
     try:
         result = runners.run(point.engine, point.params, folder, np=ranks, timeout=campaign.timeout,
-                             template_dir=campaign.template_dir)
+                             template_dir=campaign.template_dir, command=campaign.engine_command)
         pooled = result.stats()
         model = campaign.model
         models = predict_families(
@@ -187,7 +187,9 @@ def _run_claimed(campaign: Campaign, point: Point, folder: Path, ranks: int) -> 
         )
         meta = {
             "key": point.key, "index": point.index, "replica": point.replica, "engine": point.engine,
-            "seed": point.params.seed, "phi_target": point.params.phi, "mu": point.params.mu,
+            # phi_target: the growth's target value, of the kind `target` names (phi or phi_local)
+            "seed": point.params.seed, "target": point.params.target[0], "phi_target": point.params.target[1],
+            "mu": point.params.mu,
             "parameters": point.params.to_dict(), "swept": point.swept,
             "phi_global": result.phi, "max_overlap_rs": result.max_overlap_rs,
             "engine_wall_s": result.wall_s, "wall_s": time.perf_counter() - start,

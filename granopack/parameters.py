@@ -2,10 +2,22 @@
 
 The protocol is Lubachevsky–Stillinger-style growth of 2D disks in a periodic square box:
 disks are inserted at random positions at a small fraction of their final size, every radius
-grows linearly in time in proportion to its final radius until the final radii are reached (the
-box is sized so that the final radii give the target area fraction Φ exactly), then the packing
-relaxes at constant radii until the largest overlap is below a tolerance. Friction μ acts at
-contacts; a global viscous drag of rate η/τ takes the energy out.
+grows linearly in time in proportion to its final radius, then the packing relaxes at constant
+radii until the largest overlap is below a tolerance. Friction μ acts at contacts; the damping
+takes the energy out: a global viscous drag of rate η/τ (``damping = "viscous"``) or Cundall's
+non-viscous local damping of coefficient η (``"local"``, YADE's ``NewtonIntegrator(damping=η)``).
+
+The growth has one of two targets (exactly one is given):
+
+- ``phi``: the global area fraction Φ = Σ π r² / L². The box is sized so that the final radii
+  give Φ exactly; the growth ends when they are reached.
+- ``phi_local``: the mean local fraction φ̄ of the radical (Laguerre) tessellation, the paper's
+  criterion. The box is sized for Φ = :data:`PHI_LOCAL_BOX` × φ̄ at the final radii; the engine
+  measures φ̄ during the growth and stops it when φ̄ reaches the target, relaxes, then corrects
+  φ̄ by a uniform growth of every radius (at fixed centres) and relaxes again, until φ̄ is within
+  :data:`PHI_LOCAL_TOLERANCE` of the target (at most :data:`PHI_LOCAL_CORRECTIONS` times). The
+  packing is written rescaled (centres, box and radii by one factor, which changes no φ_i) so
+  that its radii are the given ones.
 
 Units: lengths are in the unit of the radii (default the paper's 43/29, any unit); time is in
 units of ``τ = sqrt(m_S / k_n)``, with ``m_S`` the mass of a small disk and ``k_n`` the normal
@@ -25,12 +37,13 @@ from typing import Any, Callable
 
 import numpy as np
 
-from ._checks import integer, number, number_tuple
+from ._checks import choice, integer, number, number_tuple
 from ._constants import PAPER_RADII, PAPER_WEIGHTS
 from .box import Box
 from .errors import InputError
 
-__all__ = ["MAX_SEED", "MIN_BOX_RADII", "GrowthParameters"]
+__all__ = ["DAMPINGS", "MAX_SEED", "MIN_BOX_RADII", "PHI_LOCAL_BOX", "PHI_LOCAL_CORRECTIONS", "PHI_LOCAL_TOLERANCE",
+           "TARGETS", "GrowthParameters"]
 
 #: The smallest box edge allowed, in units of the largest radius: below it an engine's periodic
 #: images (LAMMPS ghost atoms, YADE's periodic collider) interact with themselves.
@@ -39,6 +52,19 @@ MIN_BOX_RADII = 8.0
 #: Seeds are offset per species (LAMMPS takes seeds 1 ... 900 000 000).
 MAX_SEED = 899_999_000
 
+#: The growth targets: exactly one is given per run.
+TARGETS = ("phi", "phi_local")
+#: With a ``phi_local`` target the box is sized for Φ = PHI_LOCAL_BOX × φ̄ at the final radii, so that
+#: φ̄ is reached before the growth ends (φ̄ and Φ differ by less than 1 % in the packings measured).
+PHI_LOCAL_BOX = 1.05
+#: |φ̄ − target| of a ``phi_local`` run's final packing is at most this (the engines check it).
+PHI_LOCAL_TOLERANCE = 1e-3
+#: The most grow-and-relax corrections after the first relaxation of a ``phi_local`` run.
+PHI_LOCAL_CORRECTIONS = 4
+
+#: The damping modes; each engine's record says which it offers and which is its default.
+DAMPINGS = ("local", "viscous")
+
 
 def _optional(check: Callable[[Any, str], Any]) -> Callable[[Any, str], Any]:
     """`check`, with None accepted as "not set"."""
@@ -46,7 +72,8 @@ def _optional(check: Callable[[Any, str], Any]) -> Callable[[Any, str], Any]:
 
 
 def _param(help: str, check: Callable[[Any, str], Any], default: Any = MISSING, *, example: Any = None,
-           metavar: str | None = None, default_text: str | None = None, required_by_run: bool = False) -> Any:
+           metavar: str | None = None, default_text: str | None = None, required_by_run: bool = False,
+           choices: tuple[str, ...] | None = None, one_of: tuple[str, ...] | None = None) -> Any:
     """A field of :class:`GrowthParameters` with its declaration in the metadata.
 
     Parameters
@@ -62,10 +89,15 @@ def _param(help: str, check: Callable[[Any, str], Any], default: Any = MISSING, 
     metavar, default_text : str, optional
         The option's placeholder and, when the default needs words, how ``--help`` says it.
     required_by_run : bool
-        ``granopack run`` requires the option (the parameters that name a run folder).
+        ``granopack run`` requires the option (the parameters that name a run folder); with
+        `one_of`, it requires exactly one option of the group.
+    choices : tuple of str, optional
+        The words the field accepts (a choice field; every other field is a number).
+    one_of : tuple of str, optional
+        The group of fields of which exactly one is given (:data:`TARGETS`).
     """
     meta = dict(help=help, check=check, example=example, metavar=metavar, default_text=default_text,
-                required_by_run=required_by_run)
+                required_by_run=required_by_run, choices=choices, one_of=one_of)
     return field(default=default, metadata=meta)
 
 
@@ -73,20 +105,29 @@ def _param(help: str, check: Callable[[Any, str], Any], default: Any = MISSING, 
 class GrowthParameters:
     """Validated parameters of one Lubachevsky–Stillinger packing run.
 
-    Every field is a number (or a tuple of numbers); a string is refused even when it spells
-    a number, so nothing free-form can reach an engine input.
+    Every field is a number (or a tuple of numbers) except ``damping``, a word from
+    :data:`DAMPINGS`; a string is refused even when it spells a number, so nothing free-form can
+    reach an engine input.
 
     Parameters
     ----------
     n : int
         Number of disks, 2 ... 10⁷ (and enough for a box edge of at least 8 r_L).
-    phi : float
+    phi : float or None
         Target global area fraction Σ π r² / box area, in (0, 0.9).
+    phi_local : float or None
+        Target mean local fraction φ̄ (mean of π r_i² / A_i over the Laguerre cells A_i), in
+        (0, 0.9). Exactly one of `phi` and `phi_local` is given.
     mu : float
         Coulomb friction coefficient at contacts, in [0, 10].
+    damping : str or None
+        ``"viscous"``: every disk feels the drag force ``-η (m_i/τ) v_i``. ``"local"``: Cundall's
+        non-viscous damping, each component of the force (and torque) on a disk scaled by
+        ``1 − η sign(F · v)`` (YADE's ``NewtonIntegrator(damping=η)``). None (default): the
+        engine's default (YADE local, the paper's choice; LAMMPS viscous).
     eta : float
-        Global viscous damping rate in units of 1/τ, in (0, 10]: every disk feels the drag
-        force ``-η (m_i/τ) v_i``. Default 0.3.
+        The damping: with ``"viscous"`` a rate in units of 1/τ, in (0, 10]; with ``"local"`` a
+        dimensionless coefficient, in (0, 1). Default 0.3, the paper's η.
     seed : int
         Seed of the random insertion, 0 ... 899 999 000. Same seed, same packing (1 MPI rank,
         1 thread).
@@ -124,12 +165,19 @@ class GrowthParameters:
     """
 
     n: int = _param("number of disks", partial(integer, lo=2, hi=10**7), example=10_000, required_by_run=True)
-    phi: float = _param("target global area fraction, in (0, 0.9)",
-                        partial(number, lo=0.0, hi=0.9, lo_open=True, hi_open=True), example=0.742,
-                        required_by_run=True)
+    phi: float | None = _param("target global area fraction Phi, in (0, 0.9)",
+                               _optional(partial(number, lo=0.0, hi=0.9, lo_open=True, hi_open=True)), None,
+                               example=0.742, required_by_run=True, one_of=TARGETS)
+    phi_local: float | None = _param("target mean local area fraction (phi-bar of the Laguerre cells), in (0, 0.9); "
+                                     f"reached within {PHI_LOCAL_TOLERANCE:g}",
+                                     _optional(partial(number, lo=0.0, hi=0.9, lo_open=True, hi_open=True)), None,
+                                     metavar="PHI", required_by_run=True, one_of=TARGETS)
     mu: float = _param("friction coefficient, in [0, 10]", partial(number, lo=0.0, hi=10.0), 0.5,
                        required_by_run=True)
-    eta: float = _param("global viscous damping rate in 1/tau, in (0, 10]",
+    damping: str | None = _param("local (Cundall, YADE's NewtonIntegrator damping) or viscous (drag -eta m v / tau)",
+                                 _optional(partial(choice, choices=DAMPINGS)), None, choices=DAMPINGS,
+                                 default_text="the engine's: local for yade, viscous for lammps")
+    eta: float = _param("damping: a rate in 1/tau in (0, 10] if viscous, a coefficient in (0, 1) if local",
                         partial(number, lo=0.0, hi=10.0, lo_open=True), 0.3)
     seed: int = _param("seed of the random insertion, >= 0", partial(integer, lo=0, hi=MAX_SEED), 0,
                        required_by_run=True)
@@ -166,15 +214,23 @@ class GrowthParameters:
             )
         if len(set(checked["radii"])) != len(checked["radii"]):
             raise InputError(f"radii must be distinct, got {self.radii!r}", key="radii")
+        given = [name for name in TARGETS if checked[name] is not None]
+        if len(given) != 1:
+            raise InputError(f"give exactly one of phi (global area fraction) and phi_local (mean local fraction), "
+                             f"got {' and '.join(given) if given else 'neither'}", key=TARGETS[0])
+        if checked["damping"] == "local" and checked["eta"] >= 1.0:
+            raise InputError(f"eta must be in (0, 1) with local damping (a coefficient), got {checked['eta']!r}",
+                             key="eta")
         for name, value in checked.items():
             object.__setattr__(self, name, value)
         if self.box_length < MIN_BOX_RADII * self.r_large:
             w = np.asarray(self.weights) / np.sum(self.weights)
             mean_r2 = float(np.sum(w * np.square(self.radii)))
-            need = math.ceil(self.phi * (MIN_BOX_RADII * self.r_large) ** 2 / (math.pi * mean_r2))
+            need = math.ceil(self.box_phi * (MIN_BOX_RADII * self.r_large) ** 2 / (math.pi * mean_r2))
+            name, value = self.target
             raise InputError(
                 f"n = {self.n} disks give a box edge of {self.box_length:.4g}, below {MIN_BOX_RADII:g} r_L = "
-                f"{MIN_BOX_RADII * self.r_large:.4g}; expected n >= about {need} at phi = {self.phi:g}", key="n",
+                f"{MIN_BOX_RADII * self.r_large:.4g}; expected n >= about {need} at {name} = {value:g}", key="n",
             )
 
     @classmethod
@@ -187,6 +243,17 @@ class GrowthParameters:
         return cls(**given)
 
     # derived quantities -----------------------------------------------------------------
+
+    @property
+    def target(self) -> tuple[str, float]:
+        """The growth target: ``("phi", Φ)`` or ``("phi_local", φ̄)``."""
+        name = next(name for name in TARGETS if getattr(self, name) is not None)
+        return name, getattr(self, name)
+
+    @property
+    def box_phi(self) -> float:
+        """Φ of the final radii in the box the run starts in: `phi`, or PHI_LOCAL_BOX × `phi_local`."""
+        return self.phi if self.phi is not None else PHI_LOCAL_BOX * self.phi_local
 
     @property
     def counts(self) -> tuple[int, ...]:
@@ -211,12 +278,13 @@ class GrowthParameters:
 
     @property
     def box_length(self) -> float:
-        """Edge of the periodic square box ``[0, L)²`` that makes the final Φ exact."""
-        return math.sqrt(self.disk_area / self.phi)
+        """Edge of the periodic square box ``[0, L)²`` the run starts in, in which the final radii
+        give Φ = :attr:`box_phi` (the final box of a ``phi_local`` run is the engine's result)."""
+        return math.sqrt(self.disk_area / self.box_phi)
 
     @property
     def box(self) -> Box:
-        """The periodic box of the run."""
+        """The periodic box the run starts in."""
         return Box.square(self.box_length, periodic=True)
 
     def to_dict(self) -> dict:

@@ -28,7 +28,9 @@ from granopack import _checks
 from granopack._files import atomic_text
 from granopack._process import die_with_parent
 from granopack.contacts import area_fraction, max_overlap
-from granopack.engines import ENGINES, Engine, GrowthParameters, lookup, render
+from granopack.engines import (
+    DEFAULT_TIMEOUT_S, ENGINES, Engine, GrowthParameters, engine_command, lookup, render, resolve,
+)
 from granopack.errors import InputError
 
 __all__ = [
@@ -117,6 +119,7 @@ class RunResult:
     ----------
     engine : str
     params : GrowthParameters
+        As run: resolved for the engine (``damping`` filled in).
     run_dir : pathlib.Path
         The run folder (absolute).
     input_path, log_path, dump_path : pathlib.Path
@@ -203,6 +206,7 @@ def prepare_run_dir(run_dir, engine: str, params: GrowthParameters, *, template_
     engine : str
         A name in :data:`granopack.engines.ENGINES`.
     params : GrowthParameters
+        Resolved for `engine` before it is written to ``parameters.json``.
     template_dir : path-like, optional
         The user's template folder, searched first.
 
@@ -213,8 +217,7 @@ def prepare_run_dir(run_dir, engine: str, params: GrowthParameters, *, template_
     input_path : pathlib.Path
         The rendered input inside it.
     """
-    if not isinstance(params, GrowthParameters):
-        raise InputError(f"params must be a GrowthParameters, got {type(params).__name__}", key="params")
+    params = resolve(params, engine)
     text = render(params, engine, template_dir=template_dir)  # before touching the disk
     folder = Path(os.fspath(run_dir)).absolute()
     if folder.exists() and not folder.is_dir():
@@ -387,8 +390,8 @@ def verify_packing(result: RunResult) -> RunResult:
     return dataclasses.replace(result, phi=phi, max_overlap_rs=overlap_rs)
 
 
-def run(engine: str, params: GrowthParameters, run_dir, *, np: int = 1, timeout: float = 600.0,
-        template_dir=None, verify: bool = True, **binaries: str) -> RunResult:
+def run(engine: str, params: GrowthParameters, run_dir, *, np: int = 1, timeout: float = DEFAULT_TIMEOUT_S,
+        template_dir=None, verify: bool = True, command=None, **binaries: str) -> RunResult:
     """Render `engine`'s input into `run_dir`, run it there, check what it wrote.
 
     Parameters
@@ -403,13 +406,19 @@ def run(engine: str, params: GrowthParameters, run_dir, *, np: int = 1, timeout:
         MPI ranks, 1 ... 256 (default 1, the reproducible choice); more only for an engine
         whose record ``supports_mpi``.
     timeout : float
-        Wall-clock limit in seconds, in (0, 604800]; the process group is killed when it is
-        reached.
+        Wall-clock limit in seconds, in (0, 604800] (default 3600); the process group is killed
+        when it is reached.
     template_dir : path-like, optional
         The user's template folder, searched before granopack's.
     verify : bool
         Read ``final.dump`` back and check Φ and the largest overlap with granopack's own
         KD-tree (default True).
+    command : str or sequence of str, optional
+        The words that start the engine, instead of the record's launcher (``"mpirun -np 4
+        lmp_mpi"``, ``"srun lmp"``, ``["env", "yade"]``): checked by
+        :func:`granopack.engines.engine_command` (a string is split into words, never given to a
+        shell); the first word is looked up on PATH; the engine's own arguments follow. Not
+        together with ``np > 1`` (the command says how many ranks).
     **binaries : str
         Names or paths replacing the record's binaries (``lmp=``, ``mpirun=``, ``yade=``).
 
@@ -429,7 +438,9 @@ def run(engine: str, params: GrowthParameters, run_dir, *, np: int = 1, timeout:
     if np != 1 and not record.supports_mpi:
         raise InputError(f"np = {np!r}: {record.serial_reason}", key="np")
     timeout = _checks.number(timeout, "timeout", 0.0, MAX_TIMEOUT_S, lo_open=True)
-    command = record.command(record, np, _finder(record, binaries))  # a missing binary: nothing written yet
+    params = resolve(params, record.name)
+    # a missing binary: nothing written yet
+    command = _launcher(record, np, command, binaries) + record.arguments(record)
     folder, input_path = prepare_run_dir(run_dir, record.name, params, template_dir=template_dir)
     output = folder / record.output_name
     scratch = None if record.scratch_name is None else folder / record.scratch_name
@@ -448,6 +459,17 @@ def run(engine: str, params: GrowthParameters, run_dir, *, np: int = 1, timeout:
     result = RunResult(record.name, params, folder, input_path, folder / record.log_name, folder / DUMP_NAME,
                        tuple(command), rc, wall, report)
     return verify_packing(result) if verify else result
+
+
+def _launcher(record: Engine, np: int, command, binaries: dict) -> list[str]:
+    """The words that start `record`'s engine: the user's command (first word resolved on PATH) or the record's."""
+    if command is None:
+        return record.launcher(np, _finder(record, binaries))
+    words = engine_command(command)
+    if np != 1:
+        raise InputError(f"np = {np} and an engine command: give the ranks in the command "
+                         f"(e.g. 'mpirun -np {np} lmp'), not both", key="np")
+    return [find_binary(words[0], record.name), *words[1:]]
 
 
 def _finder(record: Engine, replacements: dict):

@@ -77,6 +77,10 @@ def test_help_offers_every_parameter_with_its_default(capsys):
     out = " ".join(capsys.readouterr().out.split())  # argparse wraps the lines
     for f in fields(GrowthParameters):
         option = "--" + f.name.replace("_", "-")
+        if f.name == "phi_local":  # the other target: render grows to --phi 0.742 unless it is given
+            assert "--phi-local PHI target mean local area fraction" in out and "(or --phi)" in out
+            continue
         assert __import__("re").search(rf"{option} \S+ (?:(?!--\w).)*?\(default [^)]+\)", out), option
+    assert "--phi PHI target global area fraction Phi, in (0, 0.9) (default 0.742 unless --phi-local is given)" in out
     assert "--n N number of disks (default 10000)" in out and "--dump-every S write the growth" in out
-    assert "(default 43,29)" in out and "(default 0.742)" in out
+    assert "(default 43,29)" in out

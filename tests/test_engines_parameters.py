@@ -110,4 +110,4 @@ def test_parameters_are_frozen_and_serialisable():
     d = p.to_dict()
     assert d["radii"] == [43.0, 29.0] and d["dump_every"] is None
     assert GrowthParameters(**{k: tuple(v) if isinstance(v, list) else v for k, v in d.items()}) == p
-    assert GrowthParameters.field_names()[:3] == ("n", "phi", "mu")
+    assert GrowthParameters.field_names()[:4] == ("n", "phi", "phi_local", "mu")

@@ -31,7 +31,10 @@ CASES = {
                                                tolerance=1e-4, dump_every=250, thermo_every=500)),
     "yade_three_species.py": ("yade", dict(n=400, phi=0.8, mu=0.0, eta=1.5, seed=12, radii=(1.0, 1.4, 0.7),
                                            weights=(1.0, 1.0, 0.001), growth_steps=5000, timestep=0.05,
-                                           tolerance=1e-4, dump_every=250, thermo_every=500)),
+                                           tolerance=1e-4, dump_every=250, thermo_every=500, damping="viscous")),
+    # the paper's protocol: growth to a mean local fraction, local damping (YADE's default)
+    "lammps_phi_local.in": ("lammps", dict(n=10_000, phi_local=0.742, mu=0.5, seed=0, damping="local")),
+    "yade_phi_local.py": ("yade", dict(n=10_000, phi_local=0.742, mu=0.5, seed=0)),
 }
 
 

@@ -17,11 +17,11 @@ from ._common import number, numbers
 
 
 def _parser_of(annotation) -> typing.Callable[[str], object]:
-    """The argparse `type=` of a field's annotation (int, float, tuple of floats, optional)."""
+    """The argparse `type=` of a field's annotation (int, float, tuple of floats, str, optional)."""
     if isinstance(annotation, types.UnionType):  # int | None
         (annotation,) = [a for a in typing.get_args(annotation) if a is not type(None)]
     kind = typing.get_origin(annotation) or annotation
-    return {int: number(int), float: number(float), tuple: numbers}[kind]
+    return {int: number(int), float: number(float), tuple: numbers, str: str}[kind]
 
 
 def _shown(value) -> str:
@@ -34,26 +34,48 @@ def _shown(value) -> str:
 
 def add_parameter_arguments(p: argparse.ArgumentParser, *, required: bool) -> None:
     """The growth parameters, shared by `render` and `run` (`required`: the fields marked
-    ``required_by_run`` have no default); ranges are checked by GrowthParameters."""
+    ``required_by_run`` have no default, and exactly one field of a ``one_of`` group is
+    required); ranges are checked by GrowthParameters."""
     p.add_argument("--engine", choices=ENGINES, required=True, help=f"the engine: {' or '.join(ENGINES)}")
     hints = typing.get_type_hints(GrowthParameters)
+    groups: dict = {}
     for f in fields(GrowthParameters):
         meta = f.metadata
+        where = p
+        if meta["one_of"]:
+            # exactly one of the group on the command line; render falls back to the example
+            if meta["one_of"] not in groups:
+                groups[meta["one_of"]] = p.add_mutually_exclusive_group(required=required and meta["required_by_run"])
+            where = groups[meta["one_of"]]
         needed = required and meta["required_by_run"]
-        default = meta["example"] if f.default is MISSING else f.default
+        default = meta["example"] if f.default is MISSING or meta["one_of"] else f.default
         shown = meta["default_text"] or _shown(default)
+        tail = ""
+        if meta["one_of"]:
+            others = " or ".join("--" + name.replace("_", "-") for name in meta["one_of"] if name != f.name)
+            tail = f" (exactly one of this and {others})" if needed else (
+                f" (default {shown} unless {others} is given)" if default is not None else f" (or {others})")
+        elif not needed:
+            tail = f" (default {shown})"
         # None on the command line means "GrowthParameters' default" (see from_options)
-        p.add_argument("--" + f.name.replace("_", "-"), dest=f.name, type=_parser_of(hints[f.name]),
-                       required=needed, default=None if needed or f.default is not MISSING else default,
-                       metavar=meta["metavar"], help=meta["help"] + ("" if needed else f" (default {shown})"))
+        where.add_argument("--" + f.name.replace("_", "-"), dest=f.name, type=_parser_of(hints[f.name]),
+                           required=needed and not meta["one_of"], choices=meta["choices"],
+                           default=None if needed or meta["one_of"] or f.default is not MISSING else default,
+                           metavar=meta["metavar"], help=meta["help"] + tail)
     p.add_argument("--template-dir", metavar="DIR", default=None,
                    help="a folder of your own templates (" + ", ".join(e.template for e in ENGINES.values())
                    + "), searched before granopack's; granopack's stay reachable as granopack/<name>")
 
 
 def parameters_from(args: argparse.Namespace) -> GrowthParameters:
-    """The validated parameter object from parsed arguments (InputError if out of range)."""
-    return GrowthParameters.from_options(**{f.name: getattr(args, f.name) for f in fields(GrowthParameters)})
+    """The validated parameter object from parsed arguments (InputError if out of range); a
+    ``one_of`` group given no option takes its first field's example (render's acceptance run)."""
+    options = {f.name: getattr(args, f.name) for f in fields(GrowthParameters)}
+    for f in fields(GrowthParameters):
+        group = f.metadata["one_of"]
+        if group and f.name == group[0] and all(options[name] is None for name in group):
+            options[f.name] = f.metadata["example"]
+    return GrowthParameters.from_options(**options)
 
 
 def add_parser(sub) -> None:

@@ -7,7 +7,7 @@
 #   target area fraction     0.8
 #   box edge L               48.215957562371884
 #   friction mu              0.0
-#   damping eta (1/tau)      1.5
+#   damping eta (1/tau)      1.5 (viscous drag)
 #   growth                   5000 steps of 0.05 tau, from 0.001 of the final radii
 #   overlap tolerance        0.0001 r_S = 0.0001, checked every 100 steps, at most 100000 steps
 #   seed                     12
@@ -103,23 +103,37 @@ def area_fraction():
     return math.pi * sum(b.shape.radius ** 2 for b in O.bodies) / (L * L)
 
 
-def write_dump(name, step):
-    """The packing after `step` in LAMMPS dump format, sorted by id, full precision, in [0, L)."""
+def write_dump(name, step, scale=1.0):
+    """The packing after `step` in LAMMPS dump format, sorted by id, full precision, in [0, L).
+
+    With `scale` (the radii's current fraction of the final ones), centres and box are divided by
+    it and the final radii written: the same packing at the final size, every phi_i unchanged."""
+    edge = L / scale
     lines = [
         "ITEM: TIMESTEP", "%d" % step, "ITEM: NUMBER OF ATOMS", "%d" % len(O.bodies),
-        "ITEM: BOX BOUNDS pp pp pp", "0 %.17g" % L, "0 %.17g" % L, "-0.5 0.5",
+        "ITEM: BOX BOUNDS pp pp pp", "0 %.17g" % edge, "0 %.17g" % edge, "-0.5 0.5",
         "ITEM: ATOMS id type x y z radius",
     ]
     for body, k in zip(O.bodies, SPECIES):
         pos = body.state.pos
-        x, y = pos[0] % L, pos[1] % L
-        x, y = (0.0 if x >= L else x), (0.0 if y >= L else y)
-        lines.append("%d %d %.17g %.17g %.17g %.17g" % (body.id + 1, k + 1, x, y, pos[2] - 0.5 * H, body.shape.radius))
+        x, y = (pos[0] / scale) % edge, (pos[1] / scale) % edge
+        x, y = (0.0 if x >= edge else x), (0.0 if y >= edge else y)
+        radius = body.shape.radius if scale == 1.0 else RADII[k]
+        lines.append("%d %d %.17g %.17g %.17g %.17g" % (body.id + 1, k + 1, x, y, pos[2] - 0.5 * H, radius))
     with open(name, "a" if name == "traj.dump" else "w") as out:
         out.write("\n".join(lines) + "\n")
 
 
-state = {"scale": S0, "phase": "growth", "overlap": None, "failed": None}
+state = {"scale": S0, "phase": "growth", "overlap": None, "failed": None, "next_check": 1, "phi_mean": None}
+
+
+def set_scale(scale):
+    """Radii (and the stiffness of existing contacts) to `scale` of the final ones; bounds and drag follow."""
+    utils.growParticles(scale / state["scale"], updateMass=False)
+    state["scale"] = scale
+    bounds.aabbEnlargeFactor = max(1.0, 1.0 / scale)
+    for k, drag in enumerate(drags):
+        drag.nu = DRAG_NU[k] / scale  # drag -6 pi nu r v stays -eta m_k v / tau
 
 
 def exploded():
@@ -136,33 +150,34 @@ def exploded():
 def step():
     n = O.iter + 1  # this runner is the last engine of step n
     if state["phase"] == "growth":
-        target = S0 + (1.0 - S0) * min(n, GROWTH_STEPS) / GROWTH_STEPS
-        utils.growParticles(target / state["scale"], updateMass=False)
-        state["scale"] = target
-        bounds.aabbEnlargeFactor = 1.0 / target
-        for k, drag in enumerate(drags):
-            drag.nu = DRAG_NU[k] / target  # drag -6 pi nu r v stays -eta m_k v / tau
+        set_scale(S0 + (1.0 - S0) * min(n, GROWTH_STEPS) / GROWTH_STEPS)
         if DUMP_EVERY and n % DUMP_EVERY == 0:
             write_dump("traj.dump", n)
         if n % THERMO_EVERY == 0:
-            report("step %d scale %.6g phi %.10g ke %.6g" % (n, target, area_fraction(), utils.kineticEnergy()))
+            report("step %d scale %.6g phi %.10g ke %.6g" % (n, state["scale"], area_fraction(), utils.kineticEnergy()))
         exploded()  # every step: one C++ loop, and the next collider pass would hang on NaN
     elif n % CHECK_EVERY == 0 and not exploded():
         state["overlap"] = max_overlap()
         if n % THERMO_EVERY == 0:
-            report("step %d max_overlap_rs %.10g ke %.6g" % (n, state["overlap"] / R_SMALL, utils.kineticEnergy()))
-        if state["overlap"] < TOLERANCE:
+            report("step %d max_overlap_rs %.10g ke %.6g" % (n, state["overlap"] / (R_SMALL * state["scale"]),
+                                                            utils.kineticEnergy()))
+        if state["overlap"] < TOLERANCE * state["scale"]:
             O.pause()
+
+
+def run(steps):
+    """O.run, and the script's ERROR line and exit code 3 if a runner failed."""
+    O.run(steps, True)  # O.run must be followed by O.wait() under yade -x (else exit 134)
+    if state["failed"]:
+        report("ERROR: " + state["failed"])
+        sys.exit(3)
 
 
 utils.growParticles(S0, updateMass=False)  # shrink (masses stay final), then grow
 if DUMP_EVERY:
     write_dump("traj.dump", 0)  # as LAMMPS's dump, the trajectory starts at step 0
-# O.run must be followed by O.wait() under yade -x (else exit 134)
-O.run(GROWTH_STEPS, True)
-if state["failed"]:
-    report("ERROR: " + state["failed"])
-    sys.exit(3)
+run(GROWTH_STEPS)
+GROWN = O.iter
 for body, k in zip(O.bodies, SPECIES):  # exact final radii: the product of growth factors is not
     body.shape.radius = RADII[k]
 state["scale"] = 1.0
@@ -173,14 +188,11 @@ report("GRANOPACK growth steps=%d phi=%.17g max_overlap_rs=%.10g" % (O.iter, are
 
 # --- relaxation at the final radii, until the largest overlap is below the tolerance ------
 state["phase"] = "relax"
-O.run(RELAX_STEPS, True)
-if state["failed"]:
-    report("ERROR: " + state["failed"])
-    sys.exit(3)
+run(RELAX_STEPS)
 final_overlap = max_overlap()
 report("GRANOPACK relax steps=%d max_overlap_rs=%.10g converged=%d"
-       % (O.iter - GROWTH_STEPS, final_overlap / R_SMALL, final_overlap < TOLERANCE))
+       % (O.iter - GROWN, final_overlap / R_SMALL, final_overlap < TOLERANCE))
 
 # --- output: the final packing in LAMMPS dump format -------------------------------------
-write_dump("final.dump", O.iter)
+write_dump("final.dump", O.iter, state["scale"])
 report("GRANOPACK done steps=%d n=%d phi=%.17g" % (O.iter, len(O.bodies), area_fraction()))
