@@ -195,6 +195,9 @@ def engine_command(command, key: str = "engine command") -> tuple[str, ...]:
         words = list(command)
     else:
         text = _checks.string(command, key)
+        bad = next((c for c in text if c in "\n\r\0"), None)
+        if bad is not None:  # one line, one command
+            raise InputError(f"{key}: {bad!r} is not allowed (one line of words), got {text!r}", key=key)
         try:
             words = shlex.split(text)
         except ValueError as exc:

@@ -67,8 +67,10 @@ def test_empty_species_is_not_inserted():
     assert "create_atoms    3" not in render(p, "lammps")
 
 
-def test_yade_script_is_python_that_imports_only_the_standard_library_and_yade():
-    text = render(GrowthParameters(n=1000, phi=0.742, seed=5), "yade")
+@pytest.mark.parametrize("target, extra", [({"phi": 0.742}, set()), ({"phi_local": 0.742}, {"numpy", "scipy"})])
+def test_yade_script_is_python_that_imports_only_the_standard_library_and_yade(target, extra):
+    """Debian's python3 runs it: the standard library, yade, and for phi_local Debian's numpy and scipy."""
+    text = render(GrowthParameters(n=1000, seed=5, **target), "yade")
     tree = ast.parse(text)  # a SyntaxError here would be exit 1 inside YADE
     modules = set()
     for node in ast.walk(tree):
@@ -76,8 +78,20 @@ def test_yade_script_is_python_that_imports_only_the_standard_library_and_yade()
             modules |= {a.name.split(".")[0] for a in node.names}
         elif isinstance(node, ast.ImportFrom):
             modules.add(node.module.split(".")[0])
-    assert modules == {"math", "random", "sys", "yade"}
+    assert modules == {"math", "random", "sys", "yade"} | extra
     assert "granopack" not in "".join(line.split("#")[0] for line in text.splitlines() if "import" in line)
+
+
+def test_the_damping_modes_render_as_documented():
+    yade_local = render(GrowthParameters(n=1000, phi=0.742, eta=0.3), "yade")  # YADE's default: the paper's
+    assert "NewtonIntegrator(damping=0.3, gravity=(0, 0, 0))" in yade_local and "drags = []" in yade_local
+    yade_viscous = render(GrowthParameters(n=1000, phi=0.742, damping="viscous"), "yade")
+    assert "NewtonIntegrator(damping=0.0," in yade_viscous and "LinearDragEngine(ids=" in yade_viscous
+    lammps_viscous = render(GrowthParameters(n=1000, phi=0.742), "lammps")  # LAMMPS's default
+    assert "fix             drag all viscous" in lammps_viscous and "python/invoke" not in lammps_viscous
+    lammps_local = render(GrowthParameters(n=1000, phi=0.742, damping="local", eta=0.25), "lammps")
+    assert "fix             cundall all python/invoke 1 post_force cundall" in lammps_local
+    assert "ETA = 0.25\n" in lammps_local and "fix             drag" not in lammps_local
 
 
 def test_names_of_templates_and_inputs():

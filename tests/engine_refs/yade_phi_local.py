@@ -202,7 +202,11 @@ def measure_phi_mean():
     x = numpy.array([b.state.pos[0] for b in O.bodies])
     y = numpy.array([b.state.pos[1] for b in O.bodies])
     r = numpy.array([b.shape.radius for b in O.bodies])
-    value, tiling = phi_mean(x, y, r, L, CELL_MARGIN * state["scale"])
+    margin = CELL_MARGIN
+    value, tiling = phi_mean(x, y, r, L, margin)
+    while tiling > 1e-9 and margin < L:  # a disk's neighbours further away than the margin: widen it
+        margin *= 2.0
+        value, tiling = phi_mean(x, y, r, L, margin)
     if tiling > 1e-9:
         state["failed"] = "the Laguerre cells do not tile the box (relative error %.3g) at step %d" % (tiling, O.iter)
         O.pause()
@@ -232,7 +236,7 @@ def step():
         if n % THERMO_EVERY == 0:
             report("step %d scale %.6g phi %.10g ke %.6g" % (n, state["scale"], area_fraction(), utils.kineticEnergy()))
         exploded()  # every step: one C++ loop, and the next collider pass would hang on NaN
-        if n == state["next_check"] and not state["failed"]:
+        if n >= state["next_check"] and not state["failed"]:
             state["phi_mean"] = measure_phi_mean()
             if state["phi_mean"] >= PHI_LOCAL:
                 O.pause()
