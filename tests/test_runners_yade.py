@@ -98,7 +98,9 @@ def test_a_numerical_explosion_is_caught_before_yade_hangs(tmp_path):
     (mine / "script.py.j2").write_text(
         '{% extends "granopack/yade/script.py.j2" %}{% block particles %}{{ super() }}O.dt = 50.0\n{% endblock %}')
     with pytest.raises(EngineFailedError, match=r"yade failed: ERROR: kinetic energy .*numerical explosion at step"):
-        run_yade(GrowthParameters(n=200, phi=0.742, growth_steps=3000), tmp_path / "run",
+        # viscous: the drag makes this explosion reach the kinetic-energy check early; with local
+        # damping it hangs inside the collider first, and the timeout is what stops it
+        run_yade(GrowthParameters(n=200, phi=0.742, growth_steps=3000, damping="viscous"), tmp_path / "run",
                  template_dir=tmp_path / "templates", timeout=60)
 
 
