@@ -11,6 +11,7 @@ from granopack.cli import main
 from granopack.cli.run import JSON_KEYS
 from granopack.contacts import max_overlap
 from granopack.io import read_lammps_dump
+from granopack.parameters import PHI_LOCAL_TOLERANCE
 from granopack.store import read_analysis
 
 GRANOPACK = Path(sys.executable).with_name("granopack")
@@ -41,6 +42,31 @@ def test_run_json_through_main(tmp_path, capsys):
     assert out["wall_s"] >= out["engine_s"] > 0
     assert sorted(p.name for p in out_dir.iterdir()) == [
         "final.dump", "in.ls", "lammps.out", "log.lammps", "packing.h5", "parameters.json"]
+
+
+def test_run_to_a_mean_local_fraction_with_an_engine_command(tmp_path, capsys):
+    out_dir = tmp_path / "run"
+    argv = ["run", "--engine", "lammps", "--n", "400", "--phi-local", "0.742", "--mu", "0.5", "--seed", "7",
+            "--growth-steps", "10000", "--damping", "local", "--engine-command", "env lmp", "-o", str(out_dir), "--json"]
+    assert main(argv) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert set(JSON_KEYS) <= set(out)
+    assert (out["phi_target"], out["phi_local_target"], out["damping"], out["eta"]) == (None, 0.742, "local", 0.3)
+    # phi_mean is granopack's tessellation of final.dump: the target within the documented tolerance
+    assert abs(out["phi_mean"] - 0.742) <= PHI_LOCAL_TOLERANCE
+    packing = next(read_lammps_dump(out_dir / "final.dump"))
+    assert out["phi_global"] == pytest.approx(np.pi * np.sum(packing.radii**2) / packing.box.area, rel=1e-15)
+    assert read_analysis(out_dir / "packing.h5").parameters["growth"]["damping"] == "local"
+    assert json.loads((out_dir / "parameters.json").read_text())["phi_local"] == 0.742
+    assert "fix             cundall all python/invoke" in (out_dir / "in.ls").read_text()
+
+
+def test_the_default_folder_names_the_target(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert main(["run", "--engine", "lammps", "--n", "300", "--phi-local", "0.7", "--mu", "0.5", "--seed", "2",
+                 "--growth-steps", "3000"]) == 0
+    assert (tmp_path / "results" / "lammps-n300-philocal0.7-mu0.5-seed2" / "final.dump").is_file()
+    assert "phi_local = 0.7" in capsys.readouterr().out
 
 
 def test_run_yade_table(tmp_path, capsys):
