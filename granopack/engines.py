@@ -336,8 +336,9 @@ def _lammps_launcher(np: int, find: Finder) -> list[str]:
 
 
 #: LAMMPS (Debian's ``lmp``, 20220106): ``lmp -in in.ls -log log.lammps -nocite`` in the run
-#: folder, or under ``mpirun -np K``; the screen output (with MPI's own messages) goes to
-#: ``lammps.out``. Fails on an ERROR line (``ERROR: ...``, ``ERROR on proc N: ...``), lost atoms
+#: folder, or under ``mpirun -np K``, or under the user's engine command; the screen output (with
+#: MPI's own messages) goes to ``lammps.out``. Damping: viscous (``fix viscous``, the default) or
+#: local (Cundall's, through ``fix python/invoke``: this LAMMPS has no ``fix damping/cundall``). Fails on an ERROR line (``ERROR: ...``, ``ERROR on proc N: ...``), lost atoms
 #: (even as a warning), an MPI abort. A single ``lmp`` is an Open MPI singleton, which would start
 #: an ``orted`` daemon in a session of its own (out of reach of the process-group kill, and
 #: outliving ``lmp`` for a moment); ``ess_singleton_isolated`` starts none, and is ignored by the
@@ -396,7 +397,8 @@ def _yade_environment(env: dict, scratch: Path | None) -> dict:
 
 #: YADE (Debian's ``yade``, 2023.02a): ``yade -j 1 -n -x script.py`` in the run folder:
 #: headless, one thread (byte-identical output for a seed), exit at the end of the script;
-#: stdout and stderr go to ``yade.log``. YADE runs on Debian's own python3, so the environment
+#: stdout and stderr go to ``yade.log``. Damping: local (``NewtonIntegrator(damping=eta)``, the
+#: paper's and the default) or viscous (``LinearDragEngine``). YADE runs on Debian's own python3, so the environment
 #: is cleaned of anything that would point it at a virtual environment, and its home (IPython
 #: history, matplotlib cache) is a scratch folder inside the run folder, removed afterwards. A
 #: numerical explosion makes YADE hang without an error: the script watches the kinetic energy,
