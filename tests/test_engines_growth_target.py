@@ -154,3 +154,37 @@ def test_tolerance_is_documented_where_the_user_reads_it():
 
     docs = (Path(__file__).parents[1] / "docs" / "engines.md").read_text()
     assert f"{PHI_LOCAL_TOLERANCE:g}" in docs and "phi_local" in docs
+
+
+# --- campaign files read the same fields ------------------------------------------------------
+
+def test_a_campaign_reads_the_target_the_damping_and_the_engine_command(tmp_path):
+    from granopack import campaign
+
+    path = tmp_path / "c.toml"
+    path.write_text('[campaign]\nname = "c"\nseed = 1\n\n[engine]\nname = "lammps"\nn = 300\n'
+                    'damping = "local"\ncommand = "mpirun -np 2 lmp"\n\n[sweep]\nphi_local = [0.5, 0.7]\n')
+    plan = campaign.load(path)
+    assert plan.engine_command == ("mpirun", "-np", "2", "lmp")
+    assert [p.params.target for p in plan.points] == [("phi_local", 0.5), ("phi_local", 0.7)]
+    assert {p.params.damping for p in plan.points} == {"local"}
+    # the engine's default is resolved into the point (and its key): YADE's local damping
+    path.write_text(path.read_text().replace('name = "lammps"', 'name = "yade"').replace('damping = "local"\n', ""))
+    yade = campaign.load(path)
+    assert {p.params.damping for p in yade.points} == {"local"}
+    assert yade.timeout == 3600.0  # the one default (engines.DEFAULT_TIMEOUT_S)
+
+
+def test_the_shipped_campaigns_are_the_papers_protocols():
+    from pathlib import Path
+
+    from granopack import campaign
+
+    here = Path(__file__).parents[1] / "campaigns"
+    fig4 = campaign.load(here / "paper_fig4.toml")
+    assert fig4.engine == "yade"
+    assert {(p.params.target, p.params.mu, p.params.damping, p.params.eta) for p in fig4.points} == {
+        (("phi_local", 0.742), 0.5, "local", 0.3)}
+    loose = campaign.load(here / "loose.toml")
+    targets = sorted({p.params.target[1] for p in loose.points})
+    assert {p.params.target[0] for p in loose.points} == {"phi_local"} and targets[0] <= 0.3 and targets[-1] >= 0.62
