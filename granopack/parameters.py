@@ -14,8 +14,9 @@ The growth has one of two targets (exactly one is given):
 - ``phi_local``: the mean local fraction φ̄ of the radical (Laguerre) tessellation, the paper's
   criterion. The box is sized for Φ = :data:`PHI_LOCAL_BOX` × φ̄ at the final radii; the engine
   measures φ̄ during the growth and stops it when φ̄ reaches the target, relaxes, then corrects
-  φ̄ by a uniform growth of every radius (at fixed centres) and relaxes again, until φ̄ is within
-  :data:`PHI_LOCAL_TOLERANCE` of the target (at most :data:`PHI_LOCAL_CORRECTIONS` times). The
+  φ̄ by a uniform growth of every radius (at fixed centres) and relaxes again, while φ̄ is more
+  than half of :data:`PHI_LOCAL_TOLERANCE` from the target (at most :data:`PHI_LOCAL_CORRECTIONS`
+  times; the run fails if φ̄ is then still more than the tolerance away). The
   packing is written rescaled (centres, box and radii by one factor, which changes no φ_i) so
   that its radii are the given ones.
 

@@ -274,7 +274,7 @@ report("GRANOPACK growth steps=%d phi=%.17g phi_mean=%.17g max_overlap_rs=%.10g"
        % (O.iter, area_fraction(), state["phi_mean"], max_overlap() / (R_SMALL * state["scale"])))
 
 # --- relaxation at the final radii, until the largest overlap is below the tolerance ------
-# then phi-bar is measured; while it is off the target by more than PHI_LOCAL_TOLERANCE, every
+# then phi-bar is measured; while it is off the target by more than PHI_LOCAL_TOLERANCE / 2, every
 # radius grows by sqrt(target / phi-bar) (at fixed centres) and the packing relaxes again
 state["phase"] = "relax"
 corrections = 0
@@ -288,7 +288,8 @@ while True:
         sys.exit(3)
     report("GRANOPACK measured corrections=%d phi=%.17g phi_mean=%.17g max_overlap_rs=%.10g"
            % (corrections, area_fraction(), state["phi_mean"], final_overlap / (R_SMALL * state["scale"])))
-    if not converged or abs(state["phi_mean"] - PHI_LOCAL) <= PHI_LOCAL_TOLERANCE:
+    off = abs(state["phi_mean"] - PHI_LOCAL)
+    if not converged or off <= 0.5 * PHI_LOCAL_TOLERANCE or corrections >= CORRECTIONS and off <= PHI_LOCAL_TOLERANCE:
         break
     if corrections >= CORRECTIONS:
         report("ERROR: phi_mean=%.10g is still off the target %.10g by more than %g after %d corrections"
