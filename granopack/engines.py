@@ -38,9 +38,7 @@ from . import _checks, _templating
 from ._checks import Alphabet
 from ._registry import Registry
 from .errors import InputError
-from .parameters import (
-    MAX_SEED, MIN_BOX_RADII, PHI_LOCAL_BOX, PHI_LOCAL_CORRECTIONS, PHI_LOCAL_TOLERANCE, GrowthParameters,
-)
+from .parameters import MAX_SEED, MIN_BOX_RADII, PHI_LOCAL_CORRECTIONS, PHI_LOCAL_TOLERANCE, GrowthParameters
 
 __all__ = [
     "DEFAULT_TIMEOUT_S",
@@ -247,7 +245,7 @@ def render_context(params: GrowthParameters, engine_name: str) -> dict:
         Shared by every engine: ``p`` (the numeric parameters, resolved by :func:`resolve`;
         ``p.phi`` or ``p.phi_local`` is None), ``local_damping`` (True for Cundall's damping),
         ``species``, ``counts``, ``box_length``, ``box_phi``, ``r_small``, ``r_large``, ``skin``,
-        ``seeds`` (one per species), ``diameters``, and for a ``phi_local`` target
+        ``seeds`` (one per species), ``diameters``, and what a ``phi_local`` target uses:
         ``phi_local_tolerance``, ``phi_local_corrections`` and ``cell_margin`` (how far beyond
         the box the periodic images must reach for every disk's whole Laguerre cell); then the
         record's :attr:`Engine.context` (for LAMMPS ``masses``, ``density``, ``kn``, ``drag``;
@@ -338,8 +336,9 @@ def _lammps_launcher(np: int, find: Finder) -> list[str]:
 #: LAMMPS (Debian's ``lmp``, 20220106): ``lmp -in in.ls -log log.lammps -nocite`` in the run
 #: folder, or under ``mpirun -np K``, or under the user's engine command; the screen output (with
 #: MPI's own messages) goes to ``lammps.out``. Damping: viscous (``fix viscous``, the default) or
-#: local (Cundall's, through ``fix python/invoke``: this LAMMPS has no ``fix damping/cundall``). Fails on an ERROR line (``ERROR: ...``, ``ERROR on proc N: ...``), lost atoms
-#: (even as a warning), an MPI abort. A single ``lmp`` is an Open MPI singleton, which would start
+#: local (Cundall's, through ``fix python/invoke``: this LAMMPS has no ``fix damping/cundall``).
+#: Fails on an ERROR line (``ERROR: ...``, ``ERROR on proc N: ...``), lost atoms (even as a
+#: warning), an MPI abort. A single ``lmp`` is an Open MPI singleton, which would start
 #: an ``orted`` daemon in a session of its own (out of reach of the process-group kill, and
 #: outliving ``lmp`` for a moment); ``ess_singleton_isolated`` starts none, and is ignored by the
 #: ranks that ``mpirun`` starts.
@@ -398,8 +397,8 @@ def _yade_environment(env: dict, scratch: Path | None) -> dict:
 #: YADE (Debian's ``yade``, 2023.02a): ``yade -j 1 -n -x script.py`` in the run folder:
 #: headless, one thread (byte-identical output for a seed), exit at the end of the script;
 #: stdout and stderr go to ``yade.log``. Damping: local (``NewtonIntegrator(damping=eta)``, the
-#: paper's and the default) or viscous (``LinearDragEngine``). YADE runs on Debian's own python3, so the environment
-#: is cleaned of anything that would point it at a virtual environment, and its home (IPython
+#: paper's and the default) or viscous (``LinearDragEngine``). YADE runs on Debian's own python3,
+#: so the environment is cleaned of anything that would point it at a virtual environment, and its home (IPython
 #: history, matplotlib cache) is a scratch folder inside the run folder, removed afterwards. A
 #: numerical explosion makes YADE hang without an error: the script watches the kinetic energy,
 #: and the wall-clock timeout catches the rest. Fails on the script's ``ERROR: ...``, the last

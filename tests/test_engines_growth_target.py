@@ -12,7 +12,6 @@ import numpy as np
 import pytest
 
 from granopack import laguerre
-from granopack.box import Box
 from granopack.engines import ENGINES, GrowthParameters, engine_command, render_context, resolve
 from granopack.errors import InputError
 from granopack.parameters import PHI_LOCAL_BOX, PHI_LOCAL_TOLERANCE
