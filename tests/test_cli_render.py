@@ -84,3 +84,19 @@ def test_help_offers_every_parameter_with_its_default(capsys):
     assert "--phi PHI target global area fraction Phi, in (0, 0.9) (default 0.742 unless --phi-local is given)" in out
     assert "--n N number of disks (default 10000)" in out and "--dump-every S write the growth" in out
     assert "(default 43,29)" in out
+
+
+def test_render_takes_the_growth_target_and_the_damping(capsys):
+    assert main(["render", "--engine", "yade", "--n", "1000", "--phi-local", "0.742"]) == 0
+    text = capsys.readouterr().out
+    assert "PHI_LOCAL = 0.742" in text and "NewtonIntegrator(damping=0.3," in text
+    assert main(["render", "--engine", "lammps", "--n", "1000", "--phi-local", "0.7", "--damping", "local"]) == 0
+    text = capsys.readouterr().out
+    assert "variable        target equal 0.7\n" in text and "python/invoke" in text
+    for argv in (["--phi", "0.7", "--phi-local", "0.7"], ["--damping", "cundall"]):
+        with pytest.raises(SystemExit) as exc:
+            main(["render", "--engine", "lammps", *argv])
+        assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert "argument --phi-local: not allowed with argument --phi" in err
+    assert "--damping 'cundall' is not a valid option. Please choose one of local, viscous" in err
