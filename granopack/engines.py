@@ -38,7 +38,9 @@ from . import _checks, _templating
 from ._checks import Alphabet
 from ._registry import Registry
 from .errors import InputError
-from .parameters import MAX_SEED, MIN_BOX_RADII, PHI_LOCAL_CORRECTIONS, PHI_LOCAL_TOLERANCE, GrowthParameters
+from .parameters import (
+    MAX_SEED, MIN_BOX_RADII, PHI_LOCAL_COARSE, PHI_LOCAL_CORRECTIONS, PHI_LOCAL_TOLERANCE, GrowthParameters,
+)
 
 __all__ = [
     "DEFAULT_TIMEOUT_S",
@@ -246,7 +248,8 @@ def render_context(params: GrowthParameters, engine_name: str) -> dict:
         ``p.phi`` or ``p.phi_local`` is None), ``local_damping`` (True for Cundall's damping),
         ``species``, ``counts``, ``box_length``, ``box_phi``, ``r_small``, ``r_large``, ``skin``,
         ``seeds`` (one per species), ``diameters``, and what a ``phi_local`` target uses:
-        ``phi_local_tolerance``, ``phi_local_corrections`` and ``cell_margin`` (how far beyond
+        ``phi_local_tolerance``, ``phi_local_corrections``, ``phi_local_coarse`` (the first
+        relaxation's overlap limit, r_S) and ``cell_margin`` (how far beyond
         the box the periodic images must reach for every disk's whole Laguerre cell); then the
         record's :attr:`Engine.context` (for LAMMPS ``masses``, ``density``, ``kn``, ``drag``;
         for YADE ``masses``, ``density``, ``young``, ``poisson``,
@@ -261,6 +264,7 @@ def render_context(params: GrowthParameters, engine_name: str) -> dict:
         "box_phi": params.box_phi,
         "phi_local_tolerance": PHI_LOCAL_TOLERANCE,
         "phi_local_corrections": PHI_LOCAL_CORRECTIONS,
+        "phi_local_coarse": max(params.tolerance, min(PHI_LOCAL_COARSE * params.tolerance, 0.05)),  # r_S
         # every Voronoi neighbour is within 4 r_L in a dense packing, a few mean spacings in a
         # loose one (the templates check that the cells tile the box)
         "cell_margin": max(4.0 * params.r_large, 4.0 * math.sqrt(params.box_length**2 / params.n)) + SKIN_RS * rs,

@@ -13,8 +13,9 @@ The growth has one of two targets (exactly one is given):
   give Φ exactly; the growth ends when they are reached.
 - ``phi_local``: the mean local fraction φ̄ of the radical (Laguerre) tessellation, the paper's
   criterion. The box is sized for Φ = :data:`PHI_LOCAL_BOX` × φ̄ at the final radii; the engine
-  measures φ̄ during the growth and stops it when φ̄ reaches the target, relaxes, then corrects
-  φ̄ by a uniform growth of every radius (at fixed centres) and relaxes again, while φ̄ is more
+  measures φ̄ during the growth and stops it when φ̄ reaches the target, relaxes (first to
+  :data:`PHI_LOCAL_COARSE` × the overlap tolerance), then corrects φ̄ by a uniform growth of
+  every radius (at fixed centres) and relaxes again (to the tolerance), while φ̄ is more
   than half of :data:`PHI_LOCAL_TOLERANCE` from the target (at most :data:`PHI_LOCAL_CORRECTIONS`
   times; the run fails if φ̄ is then still more than the tolerance away). The
   packing is written rescaled (centres, box and radii by one factor, which changes no φ_i) so
@@ -43,8 +44,8 @@ from ._constants import PAPER_RADII, PAPER_WEIGHTS
 from .box import Box
 from .errors import InputError
 
-__all__ = ["DAMPINGS", "MAX_SEED", "MIN_BOX_RADII", "PHI_LOCAL_BOX", "PHI_LOCAL_CORRECTIONS", "PHI_LOCAL_TOLERANCE",
-           "TARGETS", "GrowthParameters"]
+__all__ = ["DAMPINGS", "MAX_SEED", "MIN_BOX_RADII", "PHI_LOCAL_BOX", "PHI_LOCAL_COARSE", "PHI_LOCAL_CORRECTIONS",
+           "PHI_LOCAL_TOLERANCE", "TARGETS", "GrowthParameters"]
 
 #: The smallest box edge allowed, in units of the largest radius: below it an engine's periodic
 #: images (LAMMPS ghost atoms, YADE's periodic collider) interact with themselves.
@@ -62,6 +63,10 @@ PHI_LOCAL_BOX = 1.05
 PHI_LOCAL_TOLERANCE = 1e-3
 #: The most grow-and-relax corrections after the first relaxation of a ``phi_local`` run.
 PHI_LOCAL_CORRECTIONS = 4
+#: The first relaxation of a ``phi_local`` run stops at this many times the overlap tolerance (at
+#: most 0.05 r_S): φ̄ is measured and corrected there, so one relaxation to the tolerance follows
+#: instead of two (the slow end of a relaxation is paid once).
+PHI_LOCAL_COARSE = 10.0
 
 #: The damping modes; each engine's record says which it offers and which is its default.
 DAMPINGS = ("local", "viscous")

@@ -43,6 +43,7 @@ DUMP_EVERY = 0
 PHI_LOCAL = 0.742  # the target of the growth: phi-bar of the Laguerre cells
 PHI_LOCAL_TOLERANCE = 0.001
 CORRECTIONS = 4
+COARSE = 0.29  # the first relaxation's overlap limit: 0.01 r_S
 CELL_MARGIN = 284.26265337774595  # periodic images within this of the box complete every cell
 
 
@@ -185,7 +186,9 @@ def write_dump(name, step, scale=1.0):
         out.write("\n".join(lines) + "\n")
 
 
-state = {"scale": S0, "phase": "growth", "overlap": None, "failed": None, "next_check": 1, "phi_mean": None}
+# limit: the relaxation stops below this overlap (length units at the final radii)
+state = {"scale": S0, "phase": "growth", "overlap": None, "failed": None, "next_check": 1, "phi_mean": None,
+         "limit": COARSE}
 
 
 def set_scale(scale):
@@ -249,7 +252,7 @@ def step():
         if n % THERMO_EVERY == 0:
             report("step %d max_overlap_rs %.10g ke %.6g" % (n, state["overlap"] / (R_SMALL * state["scale"]),
                                                             utils.kineticEnergy()))
-        if state["overlap"] < TOLERANCE * state["scale"]:
+        if state["overlap"] < state["limit"] * state["scale"]:
             O.pause()
 
 
@@ -274,14 +277,15 @@ report("GRANOPACK growth steps=%d phi=%.17g phi_mean=%.17g max_overlap_rs=%.10g"
        % (O.iter, area_fraction(), state["phi_mean"], max_overlap() / (R_SMALL * state["scale"])))
 
 # --- relaxation at the final radii, until the largest overlap is below the tolerance ------
-# then phi-bar is measured; while it is off the target by more than PHI_LOCAL_TOLERANCE / 2, every
-# radius grows by sqrt(target / phi-bar) (at fixed centres) and the packing relaxes again
+# first to COARSE, where phi-bar is measured and corrected (every radius grows by
+# sqrt(target / phi-bar) at fixed centres), then to the tolerance; then, while phi-bar is off the
+# target by more than PHI_LOCAL_TOLERANCE / 2, corrected and relaxed again
 state["phase"] = "relax"
 corrections = 0
 while True:
     run(RELAX_STEPS)
     final_overlap = max_overlap()
-    converged = final_overlap < TOLERANCE * state["scale"]
+    reached = final_overlap < state["limit"] * state["scale"]
     state["phi_mean"] = measure_phi_mean()
     if state["failed"]:
         report("ERROR: " + state["failed"])
@@ -289,14 +293,19 @@ while True:
     report("GRANOPACK measured corrections=%d phi=%.17g phi_mean=%.17g max_overlap_rs=%.10g"
            % (corrections, area_fraction(), state["phi_mean"], final_overlap / (R_SMALL * state["scale"])))
     off = abs(state["phi_mean"] - PHI_LOCAL)
-    if not converged or off <= 0.5 * PHI_LOCAL_TOLERANCE or corrections >= CORRECTIONS and off <= PHI_LOCAL_TOLERANCE:
+    coarse = state["limit"] > TOLERANCE
+    state["limit"] = TOLERANCE
+    if not reached or not coarse and (off <= 0.5 * PHI_LOCAL_TOLERANCE
+                                      or corrections >= CORRECTIONS and off <= PHI_LOCAL_TOLERANCE):
         break
     if corrections >= CORRECTIONS:
         report("ERROR: phi_mean=%.10g is still off the target %.10g by more than %g after %d corrections"
                % (state["phi_mean"], PHI_LOCAL, PHI_LOCAL_TOLERANCE, CORRECTIONS))
         sys.exit(3)
-    set_scale(state["scale"] * math.sqrt(PHI_LOCAL / state["phi_mean"]))
-    corrections += 1
+    if off > 0.5 * PHI_LOCAL_TOLERANCE:
+        set_scale(state["scale"] * math.sqrt(PHI_LOCAL / state["phi_mean"]))
+        corrections += 1
+converged = final_overlap < TOLERANCE * state["scale"]
 report("GRANOPACK relax steps=%d max_overlap_rs=%.10g converged=%d corrections=%d phi_mean=%.17g"
        % (O.iter - GROWN, final_overlap / (R_SMALL * state["scale"]), converged, corrections, state["phi_mean"]))
 

@@ -124,7 +124,9 @@ def write_dump(name, step, scale=1.0):
         out.write("\n".join(lines) + "\n")
 
 
-state = {"scale": S0, "phase": "growth", "overlap": None, "failed": None, "next_check": 1, "phi_mean": None}
+# limit: the relaxation stops below this overlap (length units at the final radii)
+state = {"scale": S0, "phase": "growth", "overlap": None, "failed": None, "next_check": 1, "phi_mean": None,
+         "limit": TOLERANCE}
 
 
 def set_scale(scale):
@@ -161,7 +163,7 @@ def step():
         if n % THERMO_EVERY == 0:
             report("step %d max_overlap_rs %.10g ke %.6g" % (n, state["overlap"] / (R_SMALL * state["scale"]),
                                                             utils.kineticEnergy()))
-        if state["overlap"] < TOLERANCE * state["scale"]:
+        if state["overlap"] < state["limit"] * state["scale"]:
             O.pause()
 
 
