@@ -39,7 +39,8 @@ from ._checks import Alphabet
 from ._registry import Registry
 from .errors import InputError
 from .parameters import (
-    MAX_SEED, MIN_BOX_RADII, PHI_LOCAL_COARSE, PHI_LOCAL_CORRECTIONS, PHI_LOCAL_TOLERANCE, GrowthParameters,
+    MAX_SEED, MIN_BOX_RADII, PHI_LOCAL_COARSE, PHI_LOCAL_CORRECTIONS, PHI_LOCAL_STRIDE, PHI_LOCAL_TOLERANCE,
+    GrowthParameters,
 )
 
 __all__ = [
@@ -248,7 +249,7 @@ def render_context(params: GrowthParameters, engine_name: str) -> dict:
         ``p.phi`` or ``p.phi_local`` is None), ``local_damping`` (True for Cundall's damping),
         ``species``, ``counts``, ``box_length``, ``box_phi``, ``r_small``, ``r_large``, ``skin``,
         ``seeds`` (one per species), ``diameters``, and what a ``phi_local`` target uses:
-        ``phi_local_tolerance``, ``phi_local_corrections``, ``phi_local_coarse`` (the first
+        ``phi_local_tolerance``, ``phi_local_corrections``, ``phi_local_stride``, ``phi_local_coarse`` (the first
         relaxation's overlap limit, r_S) and ``cell_margin`` (how far beyond
         the box the periodic images must reach for every disk's whole Laguerre cell); then the
         record's :attr:`Engine.context` (for LAMMPS ``masses``, ``density``, ``kn``, ``drag``;
@@ -264,6 +265,7 @@ def render_context(params: GrowthParameters, engine_name: str) -> dict:
         "box_phi": params.box_phi,
         "phi_local_tolerance": PHI_LOCAL_TOLERANCE,
         "phi_local_corrections": PHI_LOCAL_CORRECTIONS,
+        "phi_local_stride": PHI_LOCAL_STRIDE,
         "phi_local_coarse": max(params.tolerance, min(PHI_LOCAL_COARSE * params.tolerance, 0.05)),  # r_S
         # every Voronoi neighbour is within 4 r_L in a dense packing, a few mean spacings in a
         # loose one (the templates check that the cells tile the box)

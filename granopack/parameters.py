@@ -45,7 +45,7 @@ from .box import Box
 from .errors import InputError
 
 __all__ = ["DAMPINGS", "MAX_SEED", "MIN_BOX_RADII", "PHI_LOCAL_BOX", "PHI_LOCAL_COARSE", "PHI_LOCAL_CORRECTIONS",
-           "PHI_LOCAL_TOLERANCE", "TARGETS", "GrowthParameters"]
+           "PHI_LOCAL_STRIDE", "PHI_LOCAL_TOLERANCE", "TARGETS", "GrowthParameters"]
 
 #: The smallest box edge allowed, in units of the largest radius: below it an engine's periodic
 #: images (LAMMPS ghost atoms, YADE's periodic collider) interact with themselves.
@@ -67,6 +67,9 @@ PHI_LOCAL_CORRECTIONS = 4
 #: most 0.05 r_S): φ̄ is measured and corrected there, so one relaxation to the tolerance follows
 #: instead of two (the slow end of a relaxation is paid once).
 PHI_LOCAL_COARSE = 10.0
+#: During the growth to φ̄, each interval between two measurements covers this fraction of the
+#: steps that φ̄ ∝ scale² predicts are left (so some 15 measurements; the last intervals are one step).
+PHI_LOCAL_STRIDE = 0.75
 
 #: The damping modes; each engine's record says which it offers and which is its default.
 DAMPINGS = ("local", "viscous")

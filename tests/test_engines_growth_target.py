@@ -49,7 +49,8 @@ def test_a_phi_local_box_is_sized_for_a_larger_phi():
 
 
 def test_damping_is_a_choice_and_local_damping_a_coefficient_below_one():
-    with pytest.raises(InputError, match=r"^damping 'cundall' is not a valid option. Please choose one of local, viscous$"):
+    with pytest.raises(InputError,
+                       match=r"^damping 'cundall' is not a valid option. Please choose one of local, viscous$"):
         GrowthParameters(n=1000, phi=0.7, damping="cundall")
     with pytest.raises(InputError, match=r"^eta must be in \(0, 1\) with local damping \(a coefficient\), got 1.5$"):
         GrowthParameters(n=1000, phi=0.7, damping="local", eta=1.5)

@@ -35,7 +35,8 @@ def add_parser(sub) -> None:
     )
     add_parameter_arguments(p, required=True)
     p.add_argument("--timeout", type=number(float, 0.0, MAX_TIMEOUT_S, lo_open=True), default=DEFAULT_TIMEOUT_S,
-                   metavar="SEC", help=f"wall-clock limit of the engine run, in seconds (default {DEFAULT_TIMEOUT_S:g})")
+                   metavar="SEC",
+                   help=f"wall-clock limit of the engine run, in seconds (default {DEFAULT_TIMEOUT_S:g})")
     mpi = [name for name, record in ENGINES.items() if record.supports_mpi]
     p.add_argument("--np", type=number(int, 1, MAX_RANKS), default=1, metavar="K",
                    help=f"MPI ranks, for {', '.join(mpi)} (default 1, the reproducible choice)")
@@ -44,7 +45,8 @@ def add_parser(sub) -> None:
                    "or 'srun lmp' (split into words, never run by a shell; letters, digits and _ - . / = : , + @ %% "
                    "only); the engine's own arguments follow (default: the engine's binary on PATH)")
     p.add_argument("-o", "--output", metavar="DIR", default=None,
-                   help="run folder (default results/<engine>-n<N>-phi<PHI>-mu<MU>-seed<K>, philocal<PHI> with --phi-local)")
+                   help="run folder (default results/<engine>-n<N>-phi<PHI>-mu<MU>-seed<K>, "
+                   "philocal<PHI> with --phi-local)")
     add_json_flag(p)
     p.set_defaults(run=run)
 

@@ -43,6 +43,7 @@ DUMP_EVERY = 0
 PHI_LOCAL = 0.742  # the target of the growth: phi-bar of the Laguerre cells
 PHI_LOCAL_TOLERANCE = 0.001
 CORRECTIONS = 4
+STRIDE = 0.75  # of the predicted steps left, between two measurements of phi-bar
 COARSE = 0.29  # the first relaxation's overlap limit: 0.01 r_S
 CELL_MARGIN = 284.26265337774595  # periodic images within this of the box complete every cell
 
@@ -228,8 +229,8 @@ def exploded():
 # --- growth: every radius linear in time, from S0 of its final value to the final value at
 # step GROWTH_STEPS (growParticles scales radii and the stiffness of existing contacts) ------
 # The growth stops when phi-bar reaches PHI_LOCAL: it is measured at steps chosen so that each
-# interval covers half the steps that phi-bar ~ scale^2 (exact while the disks do not move)
-# predicts are left, some 20 measurements, and the growth stops within one step of the target.
+# interval covers STRIDE of the steps that phi-bar ~ scale^2 (exact while the disks do not move)
+# predicts are left, some 15 measurements, and the growth stops within one step of the target.
 def step():
     n = O.iter + 1  # this runner is the last engine of step n
     if state["phase"] == "growth":
@@ -245,7 +246,7 @@ def step():
                 O.pause()
             else:
                 s = state["scale"]
-                half = int(0.5 * (s * math.sqrt(PHI_LOCAL / state["phi_mean"]) - s) / (1.0 - S0) * GROWTH_STEPS)
+                half = int(STRIDE * (s * math.sqrt(PHI_LOCAL / state["phi_mean"]) - s) / (1.0 - S0) * GROWTH_STEPS)
                 state["next_check"] = min(n + max(half, 1), GROWTH_STEPS)
     elif n % CHECK_EVERY == 0 and not exploded():
         state["overlap"] = max_overlap()
@@ -293,10 +294,10 @@ while True:
     report("GRANOPACK measured corrections=%d phi=%.17g phi_mean=%.17g max_overlap_rs=%.10g"
            % (corrections, area_fraction(), state["phi_mean"], final_overlap / (R_SMALL * state["scale"])))
     off = abs(state["phi_mean"] - PHI_LOCAL)
-    coarse = state["limit"] > TOLERANCE
+    coarse = state["limit"] > TOLERANCE  # the first stage goes on to the tolerance whatever it reached
     state["limit"] = TOLERANCE
-    if not reached or not coarse and (off <= 0.5 * PHI_LOCAL_TOLERANCE
-                                      or corrections >= CORRECTIONS and off <= PHI_LOCAL_TOLERANCE):
+    if not coarse and (not reached or off <= 0.5 * PHI_LOCAL_TOLERANCE
+                       or corrections >= CORRECTIONS and off <= PHI_LOCAL_TOLERANCE):
         break
     if corrections >= CORRECTIONS:
         report("ERROR: phi_mean=%.10g is still off the target %.10g by more than %g after %d corrections"
