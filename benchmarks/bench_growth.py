@@ -66,11 +66,17 @@ def main() -> None:
         width = 0.38
         for j, (target, label) in enumerate(TARGETS.items()):
             xs = [i + (j - 0.5) * width for i in range(len(args.engines))]
-            ax.bar(xs, [medians[e, target][1] for e in args.engines], width, label=label)
+            heights = [medians[e, target][1] for e in args.engines]
+            bars = ax.bar(xs, heights, width, label=label)
+            ax.bar_label(bars, [f"{h:.1f} s" for h in heights])
+        for i, e in enumerate(args.engines):
+            ratio = medians[e, "phi_local"][1] / medians[e, "phi"][1]
+            ax.annotate(f"× {ratio:.2f}", (i, 0.5 * medians[e, "phi"][1]), ha="center", color="white", weight="bold")
         ax.set_xticks(range(len(args.engines)), [f"{e} (N = {args.n})" for e in args.engines])
         ax.set_ylabel("engine CPU time / s (median)")
+        ax.set_ylim(0, 1.45 * max(c for _, c in medians.values()))  # room for the legend above the bars
         ax.set_title(f"Growth to Φ or to φ̄ = 0.742, median of {args.repeats} seeds")
-        ax.legend()
+        ax.legend(loc="upper left")
         print(save(fig, args.plot))
 
 

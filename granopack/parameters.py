@@ -15,9 +15,9 @@ The growth has one of two targets (exactly one is given):
   criterion. The box is sized for Φ = :data:`PHI_LOCAL_BOX` × φ̄ at the final radii; the engine
   measures φ̄ during the growth and stops it when φ̄ reaches the target, relaxes (first to
   :data:`PHI_LOCAL_COARSE` × the overlap tolerance), then corrects φ̄ by a uniform growth of
-  every radius (at fixed centres) and relaxes again (to the tolerance), while φ̄ is more
-  than half of :data:`PHI_LOCAL_TOLERANCE` from the target (at most :data:`PHI_LOCAL_CORRECTIONS`
-  times; the run fails if φ̄ is then still more than the tolerance away). The
+  every radius (at fixed centres) if φ̄ is more than half of :data:`PHI_LOCAL_TOLERANCE` off, and
+  relaxes again (to the tolerance); then, while φ̄ is more than the tolerance off, corrects and
+  relaxes again (at most :data:`PHI_LOCAL_CORRECTIONS` corrections in all, else the run fails). The
   packing is written rescaled (centres, box and radii by one factor, which changes no φ_i) so
   that its radii are the given ones.
 

@@ -278,9 +278,10 @@ report("GRANOPACK growth steps=%d phi=%.17g phi_mean=%.17g max_overlap_rs=%.10g"
        % (O.iter, area_fraction(), state["phi_mean"], max_overlap() / (R_SMALL * state["scale"])))
 
 # --- relaxation at the final radii, until the largest overlap is below the tolerance ------
-# first to COARSE, where phi-bar is measured and corrected (every radius grows by
-# sqrt(target / phi-bar) at fixed centres), then to the tolerance; then, while phi-bar is off the
-# target by more than PHI_LOCAL_TOLERANCE / 2, corrected and relaxed again
+# first to COARSE, where phi-bar is measured and corrected if it is off the target by more than
+# PHI_LOCAL_TOLERANCE / 2 (every radius grows by sqrt(target / phi-bar) at fixed centres), then to
+# the tolerance; then, while phi-bar is off the target by more than PHI_LOCAL_TOLERANCE, corrected
+# and relaxed again (a correction of a packing at rest can jam it: friction holds the overlaps)
 state["phase"] = "relax"
 corrections = 0
 while True:
@@ -296,8 +297,7 @@ while True:
     off = abs(state["phi_mean"] - PHI_LOCAL)
     coarse = state["limit"] > TOLERANCE  # the first stage goes on to the tolerance whatever it reached
     state["limit"] = TOLERANCE
-    if not coarse and (not reached or off <= 0.5 * PHI_LOCAL_TOLERANCE
-                       or corrections >= CORRECTIONS and off <= PHI_LOCAL_TOLERANCE):
+    if not coarse and (not reached or off <= PHI_LOCAL_TOLERANCE):
         break
     if corrections >= CORRECTIONS:
         report("ERROR: phi_mean=%.10g is still off the target %.10g by more than %g after %d corrections"
