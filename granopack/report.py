@@ -4,8 +4,6 @@ All figures are PNG, drawn with matplotlib's Agg canvas (no display needed).
 """
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -14,61 +12,11 @@ from . import _figures
 from ._constants import PAPER_INTERCEPT
 from .errors import InputError
 from .families import GAP_FAMILIES
+from .fitting import LineFit, fit_variance_line
 
 #: Report figure files, written into the campaign folder.
 FIGURES = ("variance_plane.png", "model_plane.png", "p_phi.png", "p_s.png", "gap_moments.png")
 REPORT_NAME = "report.md"
-
-
-@dataclass(frozen=True)
-class LineFit:
-    """Least-squares line σ² = slope · φ̄ + offset, and its φ-intercept at σ² = 0.
-
-    Attributes
-    ----------
-    slope, slope_err : float
-    offset, offset_err : float
-    intercept, intercept_err : float
-        φ̄ where the line reaches σ² = 0 (the paper: 0.842 ± 0.002), with its standard error by
-        propagation of the fit's covariance (NaN with fewer than three points).
-    points : int
-    """
-
-    slope: float
-    slope_err: float
-    offset: float
-    offset_err: float
-    intercept: float
-    intercept_err: float
-    points: int
-
-
-def fit_variance_line(phi_mean, phi_var) -> LineFit:
-    """Ordinary least squares of σ² against φ̄; errors from the residual variance.
-
-    Parameters
-    ----------
-    phi_mean, phi_var : (K,) array_like
-        φ̄ and σ² of each campaign point (K >= 2, not all φ̄ equal).
-    """
-    x = np.asarray(phi_mean, float)
-    y = np.asarray(phi_var, float)
-    if x.shape != y.shape or x.ndim != 1 or x.size < 2 or np.ptp(x) == 0:
-        raise InputError(f"a line needs at least two points with different phi_mean; got {x.size}")
-    k = x.size
-    design = np.column_stack((x, np.ones(k)))
-    coef, *_ = np.linalg.lstsq(design, y, rcond=None)
-    slope, offset = coef
-    if k > 2:
-        resid = y - design @ coef
-        cov = np.linalg.inv(design.T @ design) * (resid @ resid) / (k - 2)
-    else:
-        cov = np.full((2, 2), np.nan)
-    intercept = -offset / slope
-    grad = np.array([offset / slope**2, -1.0 / slope])  # d(intercept)/d(slope, offset)
-    var = grad @ cov @ grad
-    return LineFit(float(slope), float(math.sqrt(cov[0, 0])), float(offset), float(math.sqrt(cov[1, 1])),
-                   float(intercept), float(math.sqrt(var)) if var >= 0 else float("nan"), k)
 
 
 def plot_p_phi(pooled, path, *, bins: int = 50, title: str | None = None) -> str:

@@ -24,6 +24,33 @@ least one of its two particles counts; each pair is counted once.
 
 Units: φ and ψ6 are dimensionless; gaps and radii are in the length unit of the input, and the
 ``*_rs`` statistics divide by r_S, the smallest radius of all particles of all frames pooled.
+
+The paper's further measurements (Results, Model and Comparison sections), each a method of
+both :class:`FrameStats` and :class:`PooledStats` and a key of :meth:`PooledStats.summary`:
+
+- ``s_max_rs``: the peak of P(s / r_S) (:func:`gap_peak`: a Gaussian kernel density estimate of
+  bandwidth ``peak_bandwidth_rs``, default 0.01 r_S, evaluated on a grid of a tenth of the
+  bandwidth; the paper: 0.05 r_S); ``s_max_rs_by_pair`` the same for the large–large, large–small
+  and small–small pairs (paper: LL ≈ 0.075 r_S, SS ≈ 0.026 r_S). Large means r > (r_min + r_max)/2
+  of the counted particles, as P_L(φ).
+- ``s_knee_rs``: the knee of P(s) (:func:`gap_knee`: the break point of a continuous two-line fit
+  to ln P(s) above 0.2 r_S, where the flat part ends and the exponential tail begins; paper ≈ r_S).
+- ``p_z``: the fraction of counted neighbour pairs with s < ``contact_threshold_rs`` × r_S
+  (default :data:`CONTACT_THRESHOLD_RS` = 0.01; the paper bounds p_z ≤ 0.04 with its image
+  resolution, about 0.028 r_S).
+- ``theta_min_pi``, ``theta_max_pi``: the range of the granocentric angles
+  Θ_j = 2 arcsin(r_j / (r_j + r_c + s_j)) (Eq. 1 of the paper, as :mod:`granopack.granocentric`)
+  of every measured neighbour j of every counted particle c, over π (paper: 0.11 to 0.76).
+- ``psi6``: the global hexatic order |Σ_i ψ6_i| / K of each frame, pooled as the particle-weighted
+  mean over frames (a frame's orientation is its own); ``psi6_local``: the mean of |ψ6_i|.
+- ``q6``: the bond-orientational order Q6 the paper cites (Torquato, Truskett & Debenedetti 2000;
+  Steinhardt et al. 1983), over the frame's bonds, which lie in the plane (:func:`q6_planar`):
+  Q6 = (4π/13 Σ_m |⟨Y_6m⟩|²)^½. It is rotation invariant; for in-plane bonds it is 5/16 for an
+  isotropic bond distribution, 0.5863 for a square and 0.7408 for a triangular lattice. Pooled
+  as the bond-weighted mean over frames.
+- ``isotropy_p``: the p-value of a test that P(s) does not depend on the bond direction relative
+  to the box's x axis (:func:`isotropy_p`: a χ² test of homogeneity of P(s) across four angular
+  sectors of the bond direction).
 """
 from __future__ import annotations
 
@@ -38,6 +65,7 @@ from typing import Iterable, Iterator, Sequence
 
 import numpy as np
 
+from . import _checks
 from ._checks import readonly
 from .box import Box
 from .contacts import area_fraction
@@ -46,10 +74,33 @@ from .io import Packing, Provenance
 from .tessellation import laguerre
 
 __all__ = ["Region", "FrameStats", "FrameInfo", "PooledStats", "Histogram", "OverlapWarning", "measure", "pool",
-           "analyze", "parse_region", "radius_distribution", "Measured", "SUMMARY_KEYS", "MAX_EMPTY_FRACTION"]
+           "analyze", "parse_region", "radius_distribution", "Measured", "SUMMARY_KEYS", "MAX_EMPTY_FRACTION",
+           "PAIRS", "CONTACT_THRESHOLD_RS", "PEAK_BANDWIDTH_RS", "gap_density", "gap_peak", "bond_sectors", "gap_knee", "granocentric_angles",
+           "q6_planar", "isotropy_p"]
 
 #: The keys of :meth:`PooledStats.summary` (and of ``granopack analyze --json``), in table order.
-SUMMARY_KEYS = ("phi_mean", "phi_var", "s_mean_rs", "s_std_rs", "n_mean", "n_particles", "n_empty", "n_frames")
+SUMMARY_KEYS = ("phi_mean", "phi_var", "s_mean_rs", "s_std_rs", "s_max_rs", "s_max_rs_by_pair", "s_knee_rs",
+                "p_z", "contact_threshold_rs", "theta_min_pi", "theta_max_pi", "psi6", "psi6_local", "q6",
+                "isotropy_p", "n_mean", "n_particles", "n_empty", "n_frames")
+
+#: The species pairs of ``s_max_rs_by_pair``: large–large, large–small, small–small.
+PAIRS = ("LL", "LS", "SS")
+
+#: Default contact threshold of ``p_z``, in units of r_S: ten times the engines' default
+#: relaxation tolerance (overlaps up to 1e-3 r_S remain at the end of a run), below the paper's
+#: image resolution (1 pixel ≈ 0.028 r_S).
+CONTACT_THRESHOLD_RS = 0.01
+
+#: Default bandwidth of the kernel density estimate that locates the peak of P(s), in r_S.
+PEAK_BANDWIDTH_RS = 0.01
+
+#: The knee is searched above this gap (r_S), beyond the peak at s ≲ 0.1 r_S.
+KNEE_FROM_RS = 0.2
+#: Bin width of the histogram of ln P(s) the knee is fitted to (r_S): the knee's resolution.
+KNEE_BIN_RS = 0.05
+#: Angular sectors of the bond direction in the isotropy test, and the most gap bins per sector.
+ISOTROPY_SECTORS = 4
+ISOTROPY_BINS = 10
 
 #: A packing with more than this fraction of its cells empty is refused (unless ``allow_overlaps``).
 MAX_EMPTY_FRACTION = 0.1
@@ -154,6 +205,87 @@ class _Moments:
         """Mean of |ψ6_i| (1 on a triangular lattice)."""
         return _mean(np.abs(self.psi6))
 
+    # The paper's further measurements. Subclasses give `_frames_of()`: per frame, the slices of
+    # its particle and pair samples, and `_particle_ids`, `_particle_radii`.
+
+    @property
+    def psi6_global(self) -> float:
+        """|Σ_i ψ6_i| / K per frame, pooled as the particle-weighted mean over frames
+        (1 on a triangular lattice, 0 on a square one, about 1/sqrt(K) when disordered)."""
+        total = sum(abs(self.psi6[p].sum()) for p, _ in self._frames_of())
+        return float(total / self.psi6.size) if self.psi6.size else math.nan
+
+    @property
+    def q6(self) -> float:
+        """Q6 of each frame's bonds (:func:`q6_planar`), pooled as the bond-weighted mean over frames."""
+        if self.gap_angles.size == 0:
+            return math.nan
+        return float(sum(q6_planar(self.gap_angles[b]) * self.gap_angles[b].size
+                         for _, b in self._frames_of() if self.gap_angles[b].size) / self.gap_angles.size)
+
+    def s_max_rs(self, bandwidth_rs: float = PEAK_BANDWIDTH_RS) -> float:
+        """The peak of P(s / r_S) over every counted pair (:func:`gap_peak`)."""
+        return gap_peak(self.gaps / self.r_small, bandwidth_rs)
+
+    def pair_kinds(self) -> np.ndarray:
+        """(M,) int64: 0 small–small, 1 large–small, 2 large–large, -1 unknown (a file written
+        before pair radii were stored). Large: r > (r_min + r_max) / 2 of the counted particles."""
+        r = self._particle_radii
+        if r.size == 0 or not np.isfinite(self.gap_radii).all():
+            return np.full(self.gaps.size, -1, np.int64)
+        cut = 0.5 * (r.min() + r.max())
+        if r.min() == r.max():  # one size: every particle small, as P_L / P_S
+            cut = r.max()
+        return (self.gap_radii > cut).sum(axis=1).astype(np.int64)
+
+    def s_max_rs_by_pair(self, bandwidth_rs: float = PEAK_BANDWIDTH_RS) -> dict:
+        """``{"LL": ..., "LS": ..., "SS": ...}``: the peak of P(s / r_S) of each species pair (NaN
+        for a pair that does not occur)."""
+        kinds = self.pair_kinds()
+        s = self.gaps / self.r_small
+        return {name: gap_peak(s[kinds == k], bandwidth_rs) for name, k in zip(PAIRS, (2, 1, 0))}
+
+    def s_knee_rs(self) -> float:
+        """The knee of P(s / r_S) (:func:`gap_knee`; NaN if P(s) shows none)."""
+        return gap_knee(self.gaps / self.r_small)
+
+    def p_z(self, threshold_rs: float = CONTACT_THRESHOLD_RS) -> float:
+        """Fraction of the counted neighbour pairs in contact: s < `threshold_rs` × r_S."""
+        _checks.number(threshold_rs, "contact threshold", 0.0, lo_open=True)
+        return float(np.mean(self.gaps < threshold_rs * self.r_small)) if self.gaps.size else math.nan
+
+    def thetas(self) -> np.ndarray:
+        """Θ_j (rad) of every measured neighbour j of every counted particle (:func:`granocentric_angles`):
+        a pair gives one angle per counted end."""
+        parts = []
+        for p, b in self._frames_of():
+            counted = np.isin(self.gap_ids[b], self._particle_ids[p])
+            parts.append(granocentric_angles(self.gaps[b], self.gap_radii[b], counted))
+        return np.concatenate(parts) if parts else np.empty(0)
+
+    def isotropy_p(self, sectors: int = ISOTROPY_SECTORS) -> float:
+        """p-value of the hypothesis that P(s) is the same in every sector of bond direction (:func:`isotropy_p`)."""
+        return isotropy_p(self.gaps, self.gap_angles, sectors)
+
+    def measurements(self, *, contact_threshold_rs: float = CONTACT_THRESHOLD_RS,
+                     peak_bandwidth_rs: float = PEAK_BANDWIDTH_RS) -> dict:
+        """Every summary key beyond the moments: s_max_rs, s_max_rs_by_pair, s_knee_rs, p_z,
+        contact_threshold_rs, theta_min_pi, theta_max_pi, psi6, psi6_local, q6, isotropy_p."""
+        theta = self.thetas() / math.pi
+        return {
+            "s_max_rs": self.s_max_rs(peak_bandwidth_rs),
+            "s_max_rs_by_pair": self.s_max_rs_by_pair(peak_bandwidth_rs),
+            "s_knee_rs": self.s_knee_rs(),
+            "p_z": self.p_z(contact_threshold_rs),
+            "contact_threshold_rs": float(contact_threshold_rs),
+            "theta_min_pi": float(theta.min()) if theta.size else math.nan,
+            "theta_max_pi": float(theta.max()) if theta.size else math.nan,
+            "psi6": self.psi6_global,
+            "psi6_local": self.psi6_local,
+            "q6": self.q6,
+            "isotropy_p": self.isotropy_p(),
+        }
+
 
 @dataclass(frozen=True, eq=False)
 class FrameStats(_Moments):
@@ -175,6 +307,11 @@ class FrameStats(_Moments):
         Edge-to-edge gap s of each counted neighbour pair (length unit; < 0 for overlaps).
     gap_ids, gap_types : (M, 2) int64
         Ids and species of the two particles of each pair (ids ascending within a row).
+    gap_radii : (M, 2) float64
+        Radii of the two particles of each pair, in the order of the ids (length unit).
+    gap_angles : (M,) float64
+        Direction of each pair's bond (centre to centre, minimum image) against the box's x
+        axis, in [0, π) rad (a bond has no sign).
     n_atoms : int
         Particles in the frame (counted or not).
     n_empty : int
@@ -196,6 +333,8 @@ class FrameStats(_Moments):
     gaps: np.ndarray
     gap_ids: np.ndarray
     gap_types: np.ndarray
+    gap_radii: np.ndarray
+    gap_angles: np.ndarray
     n_atoms: int
     n_empty: int
     r_small: float
@@ -208,10 +347,16 @@ class FrameStats(_Moments):
         """Number of counted particles K."""
         return int(self.phi.size)
 
+    def _frames_of(self) -> list[tuple[slice, slice]]:
+        return [(slice(None), slice(None))]
+
     @property
-    def psi6_global(self) -> float:
-        """|mean of ψ6_i|: long-range orientational order (about 1/sqrt(K) when disordered)."""
-        return float(abs(self.psi6.mean())) if self.psi6.size else math.nan
+    def _particle_ids(self) -> np.ndarray:
+        return self.ids
+
+    @property
+    def _particle_radii(self) -> np.ndarray:
+        return self.radii
 
 
 def _mean(a) -> float:
@@ -220,6 +365,263 @@ def _mean(a) -> float:
 
 def _var(a) -> float:
     return float(np.var(a)) if np.size(a) else math.nan
+
+
+#: Most grid points of the peak's density estimate (a wider range coarsens the grid).
+_PEAK_GRID_MAX = 1 << 20
+
+
+def gap_density(s, bandwidth: float = PEAK_BANDWIDTH_RS) -> tuple[np.ndarray, np.ndarray]:
+    """The Gaussian kernel density estimate of the gaps on a fine grid (the curve of :func:`gap_peak`).
+
+    The samples are binned on a grid of step ``bandwidth / 10`` over their range ± 4 bandwidths
+    (coarser only if that exceeds 2²⁰ steps) and the counts smoothed with a Gaussian of
+    standard deviation `bandwidth` (a binned KDE).
+
+    Parameters
+    ----------
+    s : (M,) array_like of float
+        Gaps, in any unit; non-finite ones are left out.
+    bandwidth : float
+        Kernel standard deviation, > 0, in the unit of `s`.
+
+    Returns
+    -------
+    grid : (G,) float64
+        Grid cell centres (unit of `s`); empty without samples.
+    density : (G,) float64
+        The estimate, integrating to 1 over the grid (per unit of `s`).
+    """
+    from scipy.ndimage import gaussian_filter1d
+
+    _checks.number(bandwidth, "peak bandwidth", 0.0, lo_open=True)
+    s = np.asarray(s, np.float64)
+    s = s[np.isfinite(s)]
+    if s.size == 0:
+        return np.empty(0), np.empty(0)
+    lo, hi = s.min() - 4 * bandwidth, s.max() + 4 * bandwidth
+    n = int(min(math.ceil((hi - lo) / (0.1 * bandwidth)), _PEAK_GRID_MAX))
+    counts, edges = np.histogram(s, bins=n, range=(lo, hi))
+    step = edges[1] - edges[0]
+    smooth = gaussian_filter1d(counts.astype(np.float64), bandwidth / step, mode="constant", truncate=4.0)
+    return 0.5 * (edges[1:] + edges[:-1]), smooth / (s.size * step)
+
+
+def gap_peak(s, bandwidth: float = PEAK_BANDWIDTH_RS) -> float:
+    """The mode of the gap distribution: where its kernel density estimate (:func:`gap_density`) peaks.
+
+    The peak is the centre of the highest grid cell. Resolution: the grid step, a tenth of the
+    bandwidth (0.001 r_S by default); a peak at a hard edge (simulated contacts at s = 0 with
+    nothing below) is pushed inside by about one bandwidth, and two peaks closer than about two
+    bandwidths merge.
+
+    Parameters
+    ----------
+    s : (M,) array_like of float
+        Gaps, in any unit (``s / r_S`` for ``s_max_rs``); non-finite ones are left out.
+    bandwidth : float
+        Kernel standard deviation, > 0, in the unit of `s`.
+
+    Returns
+    -------
+    float
+        The peak location, in the unit of `s`; NaN without samples.
+    """
+    grid, density = gap_density(s, bandwidth)
+    return float(grid[np.argmax(density)]) if grid.size else math.nan
+
+
+def gap_knee(s, start: float = KNEE_FROM_RS, width: float = KNEE_BIN_RS) -> float:
+    """The knee of P(s): the break point of a continuous two-line fit to ln P(s).
+
+    The gaps at or above `start` and below their 99th percentile are binned (bin `width`);
+    bins holding at least 5 gaps give ln(count), fitted with weights count (the inverse
+    variance of a Poisson ln count) by ``a + b1 (s − k)`` for s < k and ``a + b2 (s − k)`` for
+    s >= k, the break point k scanning every bin centre with at least two bins on each side.
+    The knee is the k of least weighted squared residual, if the tail falls off faster than the
+    part before it (b2 < b1) and the two lines explain ln P(s) better than one (F test,
+    p < 0.001); otherwise there is no knee (NaN). Resolution: the bin `width`.
+
+    Parameters
+    ----------
+    s : (M,) array_like of float
+        Gaps in units of r_S (or any unit, with `start` and `width` in it).
+    start, width : float
+        Where the search starts (above the peak of P(s)) and the bin width.
+
+    Returns
+    -------
+    float
+        The knee in the unit of `s` (paper: ≈ 1 r_S), or NaN.
+    """
+    from scipy.stats import f as f_dist
+
+    s = np.asarray(s, np.float64)
+    s = s[np.isfinite(s) & (s >= start)]
+    if s.size < 50:
+        return math.nan
+    top = float(np.quantile(s, 0.99))
+    if top <= start + 6 * width:
+        return math.nan
+    counts, edges = np.histogram(s, bins=np.arange(start, top + width, width))
+    ok = counts >= 5
+    x = 0.5 * (edges[1:] + edges[:-1])[ok]
+    y = np.log(counts[ok].astype(np.float64))
+    w = np.sqrt(counts[ok].astype(np.float64))
+    if x.size < 6:
+        return math.nan
+
+    def fit(design):
+        coef, *_ = np.linalg.lstsq(design * w[:, None], y * w, rcond=None)
+        resid = (y - design @ coef) * w
+        return coef, float(resid @ resid)
+
+    _, line = fit(np.column_stack((np.ones_like(x), x)))
+    best = (math.inf, math.nan, None)
+    for k in x[2:-2]:
+        coef, sse = fit(np.column_stack((np.ones_like(x), np.minimum(x - k, 0.0), np.maximum(x - k, 0.0))))
+        if sse < best[0]:
+            best = (sse, float(k), coef)
+    sse, knee, coef = best
+    if coef is None or not coef[2] < coef[1]:
+        return math.nan
+    dof = x.size - 4  # a, b1, b2 and the break point
+    if dof < 1:
+        return math.nan
+    if sse > 0:
+        p = f_dist.sf(((line - sse) / 2) / (sse / dof), 2, dof)
+        if not p < 1e-3:
+            return math.nan
+    return knee
+
+
+def granocentric_angles(gaps, radii, counted) -> np.ndarray:
+    """Θ_j = 2 arcsin(r_j / (r_j + r_c + s_j)) (the paper's Eq. 1) seen from each counted end.
+
+    Parameters
+    ----------
+    gaps : (M,) float64
+        Gap s of each pair (length unit).
+    radii : (M, 2) float64
+        Radii of its two particles (length unit).
+    counted : (M, 2) bool
+        Which ends are counted particles: each gives the angle its neighbour occupies.
+
+    Returns
+    -------
+    (C,) float64
+        Θ_j in radians, in [0, π], one per counted end (``counted.sum()``), in pair order. A
+        centre inside its neighbour's disk (r_c + s < 0, a deep overlap) gives Θ = π.
+    """
+    gaps = np.asarray(gaps, np.float64)
+    radii = np.asarray(radii, np.float64).reshape(-1, 2)
+    counted = np.asarray(counted, bool).reshape(-1, 2)
+    distance = (radii[:, 0] + radii[:, 1] + gaps)[:, None]
+    other = radii[:, ::-1]  # seen from end 0, the neighbour is end 1, and the other way round
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(distance > other, other / distance, 1.0)
+    ratio = np.where(np.isfinite(radii).all(axis=1)[:, None], ratio, np.nan)
+    return 2.0 * np.arcsin(ratio[counted])
+
+
+def _q6_weights() -> dict[int, float]:
+    """c_m = (4π/13) |Y_6m(π/2, 0)|² = (6−m)!/(6+m)! · P_6^m(0)² for m = 0, 2, 4, 6 (zero for odd m),
+    with P_l^m(0) = ±(l+m−1)!! / (l−m)!!."""
+    def double_factorial(n):
+        return math.prod(range(n, 0, -2)) if n > 0 else 1
+
+    return {m: math.factorial(6 - m) / math.factorial(6 + m) * (double_factorial(5 + m) / double_factorial(6 - m)) ** 2
+            for m in (0, 2, 4, 6)}
+
+
+_Q6_WEIGHTS = _q6_weights()
+
+
+def q6_planar(angles) -> float:
+    """Steinhardt's Q6 of bonds lying in the plane, at angles `angles` (rad) from the x axis.
+
+    Q6 = (4π/13 Σ_{m=-6..6} |⟨Y_6m(π/2, α)⟩|²)^½ with the mean over the bonds (Torquato,
+    Truskett & Debenedetti 2000, as the paper cites it). In-plane bonds reduce it to
+    Q6² = Σ_m c_m |⟨exp(i m α)⟩|², c_m = (4π/13)|Y_6m(π/2, 0)|²: 25/256 (m = 0), 105/1024 (±2),
+    63/512 (±4), 231/1024 (±6), 0 for odd m. So Q6 = 5/16 for isotropic bonds (the m = 0 term
+    remains), sqrt(11/32) ≈ 0.5863 for a square lattice and sqrt(281/512) ≈ 0.7408 for a
+    triangular one. A bond and its reverse give the same Y_6m (l even).
+
+    Parameters
+    ----------
+    angles : (B,) array_like of float
+        Bond directions, rad.
+
+    Returns
+    -------
+    float
+        Q6 in [0, 1]; NaN without bonds or with a non-finite angle.
+    """
+    a = np.asarray(angles, np.float64)
+    if a.size == 0 or not np.isfinite(a).all():
+        return math.nan
+    total = _Q6_WEIGHTS[0]
+    for m in (2, 4, 6):
+        total += 2.0 * _Q6_WEIGHTS[m] * abs(np.exp(1j * m * a).mean()) ** 2
+    return float(math.sqrt(total))
+
+
+def bond_sectors(angles, sectors: int = ISOTROPY_SECTORS) -> np.ndarray:
+    """(M,) int64 sector of each bond direction: `sectors` sectors of [0, π) of width π / sectors,
+    sector k centred on k π / sectors from the x axis (angles in rad, taken modulo π)."""
+    width = math.pi / sectors
+    return np.floor(np.mod(np.asarray(angles, np.float64) + 0.5 * width, math.pi) / width).astype(np.int64) % sectors
+
+
+def isotropy_p(gaps, angles, sectors: int = ISOTROPY_SECTORS, bins: int = ISOTROPY_BINS) -> float:
+    """p-value of the hypothesis that P(s) does not depend on the bond direction.
+
+    Each bond falls into one of `sectors` sectors of its direction α ∈ [0, π) against the x
+    axis, of width π / sectors, the first centred on the axis (four sectors: around 0°, 45°,
+    90°, 135°). The gaps are cut into `bins` bins of equal pooled count (fewer, down to 2, if
+    a cell would expect fewer than 5 gaps; tied gaps share a bin) and the sector × bin table
+    of counts is tested for homogeneity with Pearson's χ² (no continuity correction,
+    (sectors − 1)(bins − 1) degrees of freedom): a small p means P(s) differs between
+    directions. Empty sectors (a lattice's missing directions) are left out. The χ² test takes
+    the bonds as independent; neighbouring bonds are not quite, so the rate of p < α on
+    isotropic packings is measured in ``tests/test_stats_measurements.py`` rather than assumed.
+
+    Parameters
+    ----------
+    gaps : (M,) float64
+        Gaps (any unit).
+    angles : (M,) float64
+        Bond directions, rad (any range: taken modulo π).
+    sectors, bins : int
+        Number of angular sectors (>= 2) and of gap bins.
+
+    Returns
+    -------
+    float
+        The p-value; 1 when every gap is the same, NaN with fewer than two occupied sectors or
+        non-finite input.
+    """
+    from scipy.stats import chi2_contingency
+
+    sectors = _checks.integer(sectors, "isotropy sectors", 2, 360)
+    bins = _checks.integer(bins, "isotropy bins", 2, 1000)
+    s = np.asarray(gaps, np.float64)
+    a = np.asarray(angles, np.float64)
+    if s.size == 0 or not (np.isfinite(s).all() and np.isfinite(a).all()):
+        return math.nan
+    sector = bond_sectors(a, sectors)
+    occupied = np.unique(sector)
+    if occupied.size < 2:
+        return math.nan
+    bins = max(2, min(bins, s.size // (5 * occupied.size)))
+    cuts = np.unique(np.quantile(s, np.linspace(0, 1, bins + 1)[1:-1]))
+    column = np.searchsorted(cuts, s, side="right")
+    table = np.zeros((sectors, cuts.size + 1), np.int64)
+    np.add.at(table, (sector, column), 1)
+    table = table[table.sum(axis=1) > 0][:, table.sum(axis=0) > 0]
+    if table.shape[1] < 2:
+        return 1.0
+    return float(chi2_contingency(table, correction=False).pvalue)
 
 
 def measure(packing: Packing, *, region: Region | None = None, allow_overlaps: bool = False) -> FrameStats:
@@ -264,7 +666,8 @@ def measure(packing: Packing, *, region: Region | None = None, allow_overlaps: b
     nb = tess.neighbour_counts
     # hexatic order: exp(6iθ) is the same seen from either end of a bond (θ + π)
     d = box.minimum_image(pos[pairs[:, 1]] - pos[pairs[:, 0]])
-    bond = np.exp(6j * np.arctan2(d[:, 1], d[:, 0]))
+    direction = np.arctan2(d[:, 1], d[:, 0])
+    bond = np.exp(6j * direction)
     ends = pairs.ravel()
     both = np.repeat(bond, 2)
     psi = np.bincount(ends, both.real, minlength=n) + 1j * np.bincount(ends, both.imag, minlength=n)
@@ -285,7 +688,9 @@ def measure(packing: Packing, *, region: Region | None = None, allow_overlaps: b
         psi6=readonly(psi[idx].astype(np.complex128)),
         gaps=readonly(tess.gaps[keep]),
         gap_ids=readonly(np.sort(ids[kp], axis=1)),
-        gap_types=readonly(_pair_types(ids, types, kp)),
+        gap_types=readonly(_pair_values(ids, types, kp).astype(np.int64)),
+        gap_radii=readonly(_pair_values(ids, rad, kp).astype(np.float64)),
+        gap_angles=readonly(np.mod(direction[keep], np.pi)),
         n_atoms=n,
         n_empty=int(tess.empty.sum()),
         r_small=float(rad.min()),
@@ -352,13 +757,13 @@ class Measured:
     weights: np.ndarray
 
 
-def _pair_types(ids, types, kp) -> np.ndarray:
-    """Types of each pair's particles, in the order of their ids (as gap_ids)."""
+def _pair_values(ids, values, kp) -> np.ndarray:
+    """(M, 2) `values` of each pair's particles, in the order of their ids (as gap_ids)."""
     a, b = kp[:, 0], kp[:, 1]
     swap = ids[a] > ids[b]
     first = np.where(swap, b, a)
     second = np.where(swap, a, b)
-    return np.column_stack((types[first], types[second])).astype(np.int64)
+    return np.column_stack((values[first], values[second]))
 
 
 def _inside(tess, bounds) -> np.ndarray:
@@ -468,6 +873,11 @@ class PooledStats(_Moments):
         Every counted gap s of every frame (length unit).
     gap_ids, gap_types : (M, 2) int64
         Ids and species pair of each gap sample.
+    gap_radii : (M, 2) float64
+        Radii of the pair's particles, in the order of the ids (length unit; NaN when read
+        from a file written before they were stored).
+    gap_angles : (M,) float64
+        Bond direction of each pair against the x axis, in [0, π) rad (NaN likewise).
     frames : tuple of FrameInfo
         Per frame: provenance, box, counts and the slices of its samples.
     length_unit : str or None
@@ -483,6 +893,8 @@ class PooledStats(_Moments):
     gaps: np.ndarray
     gap_ids: np.ndarray
     gap_types: np.ndarray
+    gap_radii: np.ndarray
+    gap_angles: np.ndarray
     frames: tuple
     length_unit: str | None = None
 
@@ -490,6 +902,17 @@ class PooledStats(_Moments):
     def n_frames(self) -> int:
         """Number of frames pooled."""
         return len(self.frames)
+
+    def _frames_of(self) -> list[tuple[slice, slice]]:
+        return [(slice(*f.particles), slice(*f.pairs)) for f in self.frames]
+
+    @property
+    def _particle_ids(self) -> np.ndarray:
+        return self.phi_ids
+
+    @property
+    def _particle_radii(self) -> np.ndarray:
+        return self.phi_radii
 
     def runs(self) -> list["Run"]:
         """The frames grouped into runs: consecutive frames of the same source file."""
@@ -532,23 +955,29 @@ class PooledStats(_Moments):
         cut = 0.5 * (self.phi_radii.min() + self.phi_radii.max())
         return readonly(self.phi_radii > cut)
 
-    def summary(self) -> dict:
+    def summary(self, *, contact_threshold_rs: float = CONTACT_THRESHOLD_RS,
+                peak_bandwidth_rs: float = PEAK_BANDWIDTH_RS) -> dict:
         """The ``granopack analyze`` summary: exactly the keys of :data:`SUMMARY_KEYS`.
 
         ``phi_mean`` φ̄, ``phi_var`` σ², ``s_mean_rs`` s̄ / r_S, ``s_std_rs`` std(s) / r_S,
-        ``n_mean`` n̄, ``n_particles`` pooled φ samples, ``n_empty`` empty cells summed over the
-        frames (never counted), ``n_frames`` frames. NaN where there is nothing to average.
+        the measurements of :meth:`measurements` (``s_max_rs``, ``s_max_rs_by_pair``, ``s_knee_rs``
+        and ``contact_threshold_rs`` in r_S, ``p_z``, ``theta_min_pi`` and ``theta_max_pi`` in
+        units of π, ``psi6``, ``psi6_local``, ``q6``, ``isotropy_p``), ``n_mean`` n̄,
+        ``n_particles`` pooled φ samples, ``n_empty`` empty cells summed over the frames (never
+        counted), ``n_frames`` frames. NaN where there is nothing to average.
         """
-        return {
+        values = {
             "phi_mean": self.phi_mean,
             "phi_var": self.phi_var,
             "s_mean_rs": self.s_mean_rs,
             "s_std_rs": self.s_std_rs,
+            **self.measurements(contact_threshold_rs=contact_threshold_rs, peak_bandwidth_rs=peak_bandwidth_rs),
             "n_mean": self.n_mean,
             "n_particles": self.n_particles,
             "n_empty": self.n_empty,
             "n_frames": self.n_frames,
         }
+        return {k: values[k] for k in SUMMARY_KEYS}
 
     def p_phi(self, bins: int | Sequence[float] = 50, range: tuple[float, float] | None = None) -> Histogram:
         """P(φ), normalised by the total count, with parts ``'large'`` and ``'small'``.
@@ -600,7 +1029,8 @@ class PooledStats(_Moments):
         return FrameStats(
             phi=self.phi[a:b], ids=self.phi_ids[a:b], types=self.phi_types[a:b], radii=self.phi_radii[a:b],
             neighbours=self.neighbours[a:b], psi6=self.psi6[a:b], gaps=self.gaps[c:d],
-            gap_ids=self.gap_ids[c:d], gap_types=self.gap_types[c:d], n_atoms=info.n_atoms,
+            gap_ids=self.gap_ids[c:d], gap_types=self.gap_types[c:d], gap_radii=self.gap_radii[c:d],
+            gap_angles=self.gap_angles[c:d], n_atoms=info.n_atoms,
             n_empty=info.n_empty, r_small=info.r_small, box=info.box, timestep=info.timestep,
             source=info.source,
         )
@@ -638,7 +1068,8 @@ def pool(frames: Iterable[FrameStats]) -> PooledStats:
     InputError
         If `frames` is empty.
     """
-    names = ("phi", "ids", "types", "radii", "neighbours", "psi6", "gaps", "gap_ids", "gap_types")
+    names = ("phi", "ids", "types", "radii", "neighbours", "psi6", "gaps", "gap_ids", "gap_types", "gap_radii",
+             "gap_angles")
     parts: dict[str, list] = {k: [] for k in names}
     infos, k0, p0 = [], 0, 0
     units = set()
@@ -663,6 +1094,8 @@ def pool(frames: Iterable[FrameStats]) -> PooledStats:
         neighbours=cat("neighbours"), psi6=cat("psi6"), gaps=cat("gaps"),
         gap_ids=readonly(np.concatenate(parts["gap_ids"]).reshape(-1, 2)),
         gap_types=readonly(np.concatenate(parts["gap_types"]).reshape(-1, 2)),
+        gap_radii=readonly(np.concatenate(parts["gap_radii"]).reshape(-1, 2)),
+        gap_angles=cat("gap_angles"),
         frames=tuple(infos), length_unit=units.pop() if len(units) == 1 else None,
     )
 

@@ -21,11 +21,11 @@ from .box import Box
 from ._files import atomic_h5
 from .errors import InputError
 from .io import Provenance
-from .stats import SUMMARY_KEYS, FrameInfo, Measured, PooledStats, radius_distribution
+from .stats import PAIRS, SUMMARY_KEYS, FrameInfo, Measured, PooledStats, radius_distribution
 
 __all__ = ["FORMAT", "SCHEMA_VERSION", "Analysis", "Run", "write_analysis", "read_analysis", "read_gaps",
            "sha256_file", "PointResult", "write_point", "read_point", "write_campaign",
-           "read_campaign", "CAMPAIGN_FORMAT"]
+           "read_campaign", "CAMPAIGN_FORMAT", "Summarised", "read_summaries", "summary_of"]
 
 #: Value of the root attribute ``format``.
 FORMAT = "granopack-analysis"
@@ -47,7 +47,11 @@ _PAIR_SETS = (
     ("gap", "gaps", "length", "edge-to-edge gap: centre distance - r_i - r_j (minimum image)"),
     ("id", "gap_ids", "1", "ids of the two particles, ascending"),
     ("type", "gap_types", "1", "species of the two particles, in the order of the ids"),
+    ("radius", "gap_radii", "length", "radii of the two particles, in the order of the ids"),
+    ("angle", "gap_angles", "rad", "bond direction (centre to centre, minimum image) from the x axis, in [0, pi)"),
 )
+#: Pair datasets that files of granopack before 2026-12 lack: read back as NaN (attribute -> row width).
+_PAIR_SETS_ADDED = {"gap_radii": 2, "gap_angles": None}
 
 
 @dataclass(frozen=True)
@@ -109,7 +113,7 @@ def sha256_file(path) -> str:
 
 
 def write_analysis(path, pooled: PooledStats, *, parameters: dict | None = None,
-                   hashes: dict | None = None) -> None:
+                   hashes: dict | None = None, summary: dict | None = None) -> None:
     """Write pooled statistics to an HDF5 analysis file, atomically.
 
     Parameters
@@ -125,6 +129,9 @@ def write_analysis(path, pooled: PooledStats, *, parameters: dict | None = None,
         ``{source file: sha256}`` computed before the analysis (a file that changes during
         the analysis would otherwise be hashed as it is at the end); missing ones are computed
         now.
+    summary : dict, optional
+        The summary to store (``pooled.summary(...)`` with the caller's measurement settings);
+        default ``pooled.summary()``.
 
     Raises
     ------
@@ -138,14 +145,14 @@ def write_analysis(path, pooled: PooledStats, *, parameters: dict | None = None,
     except (TypeError, ValueError) as exc:
         raise InputError(f"analysis parameters are not JSON-serialisable: {exc}") from None
     with atomic_h5(path) as h5:
-        _write(h5, pooled, params_json, hashes or {})
+        _write(h5, pooled, params_json, hashes or {}, summary)
 
 
 def _unit(kind: str, length_unit: str | None) -> str:
-    return "1" if kind == "1" else (length_unit or UNKNOWN_UNIT)
+    return kind if kind in ("1", "rad") else (length_unit or UNKNOWN_UNIT)
 
 
-def _write(h5, pooled: PooledStats, params_json: str, hashes: dict) -> None:
+def _write(h5, pooled: PooledStats, params_json: str, hashes: dict, values: dict | None = None) -> None:
     h5.attrs["format"] = FORMAT
     h5.attrs["schema_version"] = SCHEMA_VERSION
     h5.attrs["granopack_version"] = __version__
@@ -153,8 +160,9 @@ def _write(h5, pooled: PooledStats, params_json: str, hashes: dict) -> None:
     h5.attrs["parameters"] = params_json
     unit = pooled.length_unit
     summary = h5.create_group("summary")
-    for key, value in pooled.summary().items():
-        summary.attrs[key] = value
+    for key, value in (pooled.summary() if values is None else values).items():
+        for name, v in (value.items() if isinstance(value, dict) else [(None, value)]):
+            summary.attrs[key if name is None else f"{key}_{name}"] = v  # s_max_rs_by_pair_LL, ...
     summary.attrs["r_small"] = pooled.r_small
     summary.attrs["length_unit"] = unit or UNKNOWN_UNIT
     runs = h5.create_group("runs")
@@ -266,6 +274,11 @@ def _analysis_in(h5, name: str) -> Analysis:
                             format=fmt))
             for group, sets in (("particles", _PARTICLE_SETS), ("pairs", _PAIR_SETS)):
                 for fname, attr, _, _ in sets:
+                    if fname not in g[group] and attr in _PAIR_SETS_ADDED:
+                        width = _PAIR_SETS_ADDED[attr]
+                        rows = g[group]["gap"].shape[0]
+                        arrays[attr].append(np.full((rows,) if width is None else (rows, width), np.nan))
+                        continue
                     arrays[attr].append(g[group][fname][()])
             for fname in sorted(g["frames"]):
                 a = g["frames"][fname].attrs
@@ -300,7 +313,8 @@ def _analysis_in(h5, name: str) -> Analysis:
     pooled = PooledStats(
         phi=cat("phi"), phi_ids=cat("phi_ids"), phi_types=cat("phi_types"), phi_radii=cat("phi_radii"),
         neighbours=cat("neighbours"), psi6=cat("psi6"), gaps=cat("gaps"), gap_ids=cat("gap_ids", 2),
-        gap_types=cat("gap_types", 2), frames=tuple(infos), length_unit=None if unit == UNKNOWN_UNIT else unit,
+        gap_types=cat("gap_types", 2), gap_radii=cat("gap_radii", 2), gap_angles=cat("gap_angles"),
+        frames=tuple(infos), length_unit=None if unit == UNKNOWN_UNIT else unit,
     )
     return Analysis(pooled=pooled, runs=tuple(runs), parameters=parameters, granopack_version=version,
                     created=created, summary=summary)
@@ -354,14 +368,26 @@ def read_gaps(path) -> Measured:
 
 
 def summary_of(path) -> dict:
-    """The ``/summary`` attributes of an analysis file (the analyze ``--json`` keys + r_small)."""
+    """The ``/summary`` of an analysis file: the analyze ``--json`` keys (``s_max_rs_by_pair`` a
+    dict again) + r_small and length_unit. Keys that a file written by an older granopack lacks
+    are measured from its samples (at the default settings; NaN where it lacks the data)."""
+    name = os.fspath(path)
     with _open(path) as h5:
-        attrs = h5["summary"].attrs
-        out = {k: _scalar(attrs[k]) for k in SUMMARY_KEYS + ("r_small", "length_unit") if k in attrs}
-        if "n_empty" not in out:  # files written before the summary held it: every frame group has it
-            out["n_empty"] = sum(int(f.attrs["n_empty"]) for run in h5["runs"].values()
-                                 for f in run["frames"].values())
-        return {k: out[k] for k in SUMMARY_KEYS + ("r_small", "length_unit")}
+        return _summary_in(h5, name)
+
+
+def _summary_in(group, name: str) -> dict:
+    attrs = group["summary"].attrs
+    out = {k: _scalar(attrs[k]) for k in SUMMARY_KEYS + ("r_small", "length_unit") if k in attrs}
+    for key in SUMMARY_KEYS:
+        parts = {sub: _scalar(attrs[f"{key}_{sub}"]) for sub in PAIRS if f"{key}_{sub}" in attrs}
+        if parts:
+            out[key] = parts
+    missing = [k for k in SUMMARY_KEYS if k not in out]
+    if missing:  # written before the summary held them: measure them from the samples
+        measured = _analysis_in(group, name).pooled.summary()
+        out.update({k: measured[k] for k in missing})
+    return {k: out[k] for k in SUMMARY_KEYS + ("r_small", "length_unit")}
 
 
 # ------------------------------------------------------------------------- campaign files
@@ -508,3 +534,65 @@ def read_campaign(path) -> tuple[dict, list[PointResult], list[dict]]:
         failures = [{k: _scalar(v) for k, v in h5["failed"][key].attrs.items()} for key in h5["failed"]]
     points.sort(key=lambda p: int(p.meta.get("index", 0)))
     return attrs, points, failures
+
+
+@dataclass(frozen=True)
+class Summarised:
+    """The summary of one analysed packing (an analysis file, a point file, a campaign point).
+
+    Attributes
+    ----------
+    source : str
+        The file, and ``:/points/<key>`` for a point of a campaign file.
+    summary : dict
+        As :func:`summary_of`.
+    parameters : dict
+        The analysis parameters (``label`` if ``granopack analyze --label`` gave one).
+    point : dict
+        A campaign point's ``/point`` attributes (``mu``, ``phi_target``, ``seed``, ...;
+        ``parameters`` and ``swept`` as dicts); empty for a plain analysis file.
+    """
+
+    source: str
+    summary: dict
+    parameters: dict
+    point: dict
+
+
+def read_summaries(path) -> list[Summarised]:
+    """The summaries in a granopack result file: one for an analysis or point file, one per
+    finished point (plan order) for a campaign file.
+
+    Raises
+    ------
+    InputError
+        For a missing, foreign, incomplete or damaged file.
+    """
+    import h5py
+
+    name = os.fspath(path)
+    try:
+        with h5py.File(name, "r") as h5:
+            is_campaign = _str(h5.attrs.get("format", "")) == CAMPAIGN_FORMAT
+    except OSError:
+        is_campaign = False  # _open says what is wrong with it
+    if not is_campaign:
+        with _open(path) as h5:
+            return [_summarised(h5, name, name)]
+    with h5py.File(name, "r") as h5:
+        if not bool(h5.attrs.get("complete", False)):
+            raise InputError(f"{name} is not a complete granopack campaign file")
+        out = [_summarised(h5["points"][k], f"{name}:/points/{k}", f"{name}:/points/{k}") for k in h5["points"]]
+    return sorted(out, key=lambda s: int(s.point.get("index", 0)))
+
+
+def _summarised(group, source: str, name: str) -> Summarised:
+    try:
+        parameters = json.loads(_str(group.attrs.get("parameters", "{}")))
+        point = {k: _scalar(v) for k, v in group["point"].attrs.items()} if "point" in group else {}
+        for k in ("parameters", "swept"):
+            if isinstance(point.get(k), str):
+                point[k] = json.loads(point[k])
+        return Summarised(source=source, summary=_summary_in(group, name), parameters=parameters, point=point)
+    except (KeyError, ValueError, TypeError, OSError) as exc:
+        raise InputError(f"{name} is damaged: {exc}; expected the layout of docs/hdf5.md") from None

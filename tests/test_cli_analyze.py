@@ -17,10 +17,11 @@ import pytest
 from datafiles import NO_RADIUS, SQUARE4, SQUARE4_WALLS, TRUNCATED
 from factories import dump_frame, hexagonal_lattice, square_lattice, write_text
 from granopack.cli import main
+from granopack.stats import SUMMARY_KEYS
 from granopack.store import read_analysis, read_gaps
 
 GRANOPACK = Path(sys.executable).with_name("granopack")
-KEYS = {"phi_mean", "phi_var", "s_mean_rs", "s_std_rs", "n_mean", "n_particles", "n_empty", "n_frames"}
+KEYS = set(SUMMARY_KEYS)
 
 
 def hex_dump(path, gaps=(0.0, 0.3), nx=6, ny=6, radius=1.0):
@@ -30,6 +31,15 @@ def hex_dump(path, gaps=(0.0, 0.3), nx=6, ny=6, radius=1.0):
         pos, rad, box = hexagonal_lattice(nx, ny, radius=radius, gap=g)
         text += dump_frame(pos, rad, box.lo, box.hi, timestep=k)
     return write_text(path, text)
+
+
+def flat(summary):
+    """A summary with its nested dicts (s_max_rs_by_pair) flattened and null as NaN, for pytest.approx."""
+    out = {}
+    for k, v in summary.items():
+        for sub, x in (v.items() if isinstance(v, dict) else [(None, v)]):
+            out[k if sub is None else f"{k}.{sub}"] = math.nan if x is None else x
+    return out
 
 
 def hex_phi(g, r=1.0):
@@ -61,7 +71,9 @@ def test_table_output(tmp_path, capsys):
     assert main(["analyze", str(dump)]) == 0
     out, _ = capsys.readouterr()
     lines = out.splitlines()
-    assert [ln.split()[0] for ln in lines] == ["phi_mean", "phi_var", "s_mean", "s_std", "n_mean", "particles", "empty", "frames"]
+    assert [ln.split()[0] for ln in lines] == ["phi_mean", "phi_var", "s_mean", "s_std", "s_max", "s_max", "s_max", "s_max",
+                                               "knee", "p_z", "contact", "Θ_j", "Θ_j", "psi6", "psi6", "Q6",
+                                               "isotropy", "n_mean", "particles", "empty", "frames"]
     assert float(lines[0].split()[-1]) == pytest.approx(math.pi / math.sqrt(12), rel=1e-5)
     assert lines[-3].split()[-1] == "36" and lines[-2].split()[-1] == "0" and lines[-1].split()[-1] == "1"
 
@@ -85,7 +97,7 @@ def test_output_file_and_read_gaps(tmp_path, capsys):
     assert r_small == 2.0
     np.testing.assert_allclose(np.sort(gaps), np.repeat([0.1, 0.5], 108), rtol=1e-12)
     back = read_analysis(out)
-    assert back.pooled.summary() == pytest.approx(got)
+    assert flat(back.pooled.summary()) == pytest.approx(flat(got), nan_ok=True)
     assert back.parameters["frames"] == "::" and back.parameters["length_unit"] == "mm"
     assert back.pooled.length_unit == "mm"
 
@@ -198,4 +210,4 @@ def test_mdanalysis_backend_through_the_cli(tmp_path, capsys):
     dump = hex_dump(tmp_path / "hex.dump", gaps=(0.0, 0.3))
     native, _ = run_json(capsys, dump)
     mda, _ = run_json(capsys, dump, "--backend", "mdanalysis")
-    assert mda == pytest.approx(native, rel=1e-12)
+    assert flat(mda) == pytest.approx(flat(native), rel=1e-12, nan_ok=True)

@@ -67,11 +67,19 @@ def test_pooled_statistics_are_over_samples_not_means_of_frames():
     m_a, m_b = 3 * 36, 2 * 16  # pairs
     assert p.s_mean_rs == pytest.approx(m_b / (m_a + m_b), rel=1e-12)
     assert p.n_mean == pytest.approx((36 * 6 + 16 * 4) / 52)
-    assert p.summary() == {
+    summary = p.summary()
+    assert {k: summary[k] for k in ("phi_mean", "phi_var", "s_mean_rs", "s_std_rs", "n_mean", "n_particles",
+                                    "n_empty", "n_frames")} == {
         "phi_mean": p.phi_mean, "phi_var": p.phi_var, "s_mean_rs": p.s_mean_rs, "s_std_rs": p.s_std_rs,
         "n_mean": p.n_mean, "n_particles": 52, "n_empty": 0, "n_frames": 2,
     }
-    assert tuple(p.summary()) == SUMMARY_KEYS
+    assert tuple(summary) == SUMMARY_KEYS
+    # hand values: the hexagonal frame's 108 touching pairs against the square frame's 32 at s = r_S
+    assert summary["p_z"] == pytest.approx(m_a / (m_a + m_b))
+    assert summary["psi6"] == pytest.approx(36 / 52)  # global ψ6: 1 for the hexagonal frame, 0 for the square one
+    hex_q6, square_q6 = math.sqrt(281 / 512), math.sqrt(11 / 32)
+    assert summary["q6"] == pytest.approx((m_a * hex_q6 + m_b * square_q6) / (m_a + m_b))
+    assert summary["s_max_rs"] == pytest.approx(0.0, abs=1e-3)
     assert [f.particles for f in p.frames] == [(0, 36), (36, 52)]
     assert [f.pairs for f in p.frames] == [(0, m_a), (m_a, m_a + m_b)]
     np.testing.assert_array_equal(p.frame(1).phi, b.phi)

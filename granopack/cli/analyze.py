@@ -11,7 +11,8 @@ from ..errors import InputError
 from ..io import format_names, formats, options, read_packings
 from ..io.frames import frames_text
 from ..io.registry import options_json
-from ..stats import analyze, parse_region
+from ..fitting import check_label
+from ..stats import CONTACT_THRESHOLD_RS, PEAK_BANDWIDTH_RS, analyze, parse_region
 from ._common import add_json_flag, number, print_json, print_table
 
 #: Table labels of the summary keys, in order.
@@ -20,6 +21,17 @@ LABELS = {
     "phi_var": "phi_var (σ²)",
     "s_mean_rs": "s_mean / r_S",
     "s_std_rs": "s_std / r_S",
+    "s_max_rs": "s_max / r_S (peak of P(s))",
+    "s_max_rs_by_pair": "s_max / r_S",
+    "s_knee_rs": "knee of P(s) / r_S",
+    "p_z": "p_z (contacts)",
+    "contact_threshold_rs": "contact threshold / r_S",
+    "theta_min_pi": "Θ_j min / π",
+    "theta_max_pi": "Θ_j max / π",
+    "psi6": "psi6 (global)",
+    "psi6_local": "psi6 (mean local)",
+    "q6": "Q6",
+    "isotropy_p": "isotropy of P(s), p-value",
     "n_mean": "n_mean (n̄)",
     "n_particles": "particles",
     "n_empty": "empty cells",
@@ -51,7 +63,16 @@ def add_parser(sub) -> None:
                    "cells empty (refused by default: usually radii typed as diameters or the wrong radius column)")
     p.add_argument("--format", choices=format_names(), default="auto", help="input format (default: from the first line)")
     _add_reader_options(p)
-    p.add_argument("--plot", metavar="DIR", help="write P(phi) (with P_L and P_S) and P(s) as PNGs into DIR")
+    p.add_argument("--contact-threshold", type=number(float, 0, lo_open=True), default=CONTACT_THRESHOLD_RS,
+                   metavar="S", help="gap below which a neighbour counts as a contact for p_z, in units of r_S "
+                   f"(default {CONTACT_THRESHOLD_RS:g})")
+    p.add_argument("--peak-bandwidth", type=number(float, 0, lo_open=True), default=PEAK_BANDWIDTH_RS,
+                   metavar="S", help="bandwidth of the kernel density estimate that locates the peak s_max of "
+                   f"P(s), in units of r_S (default {PEAK_BANDWIDTH_RS:g}: s_max to 0.001 r_S)")
+    p.add_argument("--label", type=_typed(check_label),
+                   help="a label stored with -o (parameters 'label'); 'granopack fit --group-by label' groups by it")
+    p.add_argument("--plot", metavar="DIR", help="write P(phi) (with P_L and P_S), P(s), P(s) by species pair "
+                   "(s_max and the knee marked) and P(s) by bond direction as PNGs into DIR")
     p.add_argument("--bins", type=number(int, 1, 10_000), default=50, help="histogram bins of the plots (default 50)")
     p.add_argument("--jobs", type=number(int, 1, 1024), default=1, metavar="N",
                    help="worker processes for the tessellations (default 1)")
@@ -163,26 +184,31 @@ def run(args: argparse.Namespace) -> int:
         print(f"granopack analyze: warning: {message}", file=sys.stderr)
     if pooled.n_particles == 0:
         raise InputError("no particle was counted: every cell lies outside the --region (or is empty)")
-    summary = pooled.summary()
+    summary = pooled.summary(contact_threshold_rs=args.contact_threshold, peak_bandwidth_rs=args.peak_bandwidth)
     if args.output is not None:
         from ..store import write_analysis
 
         parameters = {"inputs": list(args.inputs), "format": args.format,
                       "region": None if args.region is None else str(args.region),
-                      "allow_overlaps": args.allow_overlaps, **options_json(_reader_options(args))}
-        write_analysis(args.output, pooled, parameters=parameters, hashes=hashes)
+                      "allow_overlaps": args.allow_overlaps, "label": args.label,
+                      "contact_threshold_rs": args.contact_threshold, "peak_bandwidth_rs": args.peak_bandwidth,
+                      **options_json(_reader_options(args))}
+        write_analysis(args.output, pooled, parameters=parameters, hashes=hashes, summary=summary)
     if args.plot is not None:
-        write_plots(pooled, args.plot, bins=args.bins)
+        write_plots(pooled, args.plot, bins=args.bins, summary=summary)
     if args.json:
         print_json(summary)
     else:
-        print_table([(LABELS[k], v) for k, v in summary.items()], file=sys.stdout)
+        print_table([(f"{LABELS[k]} ({sub})" if sub else LABELS[k], v) for k, value in summary.items()
+                     for sub, v in (value.items() if isinstance(value, dict) else [(None, value)])], file=sys.stdout)
     return 0
 
 
-def write_plots(pooled, folder: str, *, bins: int = 50) -> list[str]:
-    """Write ``p_phi.png`` (P(φ), P_L, P_S) and ``p_s.png`` (P(s/r_S), all and per species pair)."""
+def write_plots(pooled, folder: str, *, bins: int = 50, summary: dict | None = None) -> list[str]:
+    """Write ``p_phi.png`` (P(φ), P_L, P_S), ``p_s.png`` (P(s/r_S), all and per species pair) and
+    the figures of :func:`granopack.stats_figures.write_figures` (`summary`: the measurements to mark)."""
     from ..report import plot_p_phi, plot_p_s
+    from ..stats_figures import write_figures
 
     created = not os.path.isdir(folder)
     try:
@@ -194,6 +220,7 @@ def write_plots(pooled, folder: str, *, bins: int = 50) -> list[str]:
         if pooled.n_pairs:
             label = f"s̄ = {pooled.s_mean_rs:.3g} r_S, std = {pooled.s_std_rs:.3g} r_S"
             paths.append(plot_p_s({label: pooled}, os.path.join(folder, "p_s.png"), bins=bins, by_species=True))
+            paths += write_figures(pooled, folder, pooled.summary() if summary is None else summary, bins=bins)
     except BaseException:
         if created and not os.listdir(folder):  # a full disk: leave no empty folder of ours behind
             os.rmdir(folder)

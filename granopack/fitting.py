@@ -1,0 +1,208 @@
+"""The σ²(φ̄) line: its least-squares fit and φ-intercept, pooled and per group, and its figure.
+
+One point per analysed packing: the φ̄ and σ² of an analysis file's summary (every frame of
+every input of that ``granopack analyze`` pooled), of a campaign point, or of each point of a
+collected ``campaign.h5`` (`granopack.store.read_summaries`). `fit_variance_line` is the fit the
+campaign report uses (``granopack report``); `fit_summaries` fits any set of files, optionally
+grouped by a key (``granopack fit --group-by``).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from typing import Sequence
+
+import numpy as np
+
+from . import _figures
+from ._checks import Alphabet, token
+from .errors import InputError
+
+__all__ = ["LineFit", "fit_variance_line", "fit_summaries", "group_value", "plot_fit", "check_label", "LABEL"]
+
+#: What a label (``granopack analyze --label``) may hold: it reaches figure legends.
+LABEL = Alphabet("letters, digits, spaces and _ . , + = : / - (at most 64, starting with a letter or digit)",
+                 r"A-Za-z0-9_.,+=:/ \-", r"A-Za-z0-9", 64)
+
+
+def check_label(text: str) -> str:
+    """A label for ``analyze --label``: :data:`LABEL`'s characters only."""
+    return token(text, "--label", LABEL)
+
+
+@dataclass(frozen=True)
+class LineFit:
+    """Least-squares line σ² = slope · φ̄ + offset, and its φ-intercept at σ² = 0.
+
+    Attributes
+    ----------
+    slope, slope_err : float
+    offset, offset_err : float
+    intercept, intercept_err : float
+        φ̄ where the line reaches σ² = 0 (the paper: 0.842 ± 0.002), with its standard error by
+        propagation of the fit's covariance (NaN with fewer than three points).
+    points : int
+    """
+
+    slope: float
+    slope_err: float
+    offset: float
+    offset_err: float
+    intercept: float
+    intercept_err: float
+    points: int
+
+    def to_dict(self) -> dict:
+        """The fields as a dict (the JSON of ``granopack fit``)."""
+        return asdict(self)
+
+
+def fit_variance_line(phi_mean, phi_var) -> LineFit:
+    """Ordinary least squares of σ² against φ̄; errors from the residual variance.
+
+    The covariance of (slope, offset) is (XᵀX)⁻¹ · Σ residual² / (K − 2), as
+    ``numpy.polyfit(phi_mean, phi_var, 1, cov=True)``; the intercept −offset / slope has the
+    error (∇ᵀ C ∇)^½ with ∇ = (offset / slope², −1 / slope).
+
+    Parameters
+    ----------
+    phi_mean, phi_var : (K,) array_like
+        φ̄ and σ² of each point (K >= 2, not all φ̄ equal).
+    """
+    x = np.asarray(phi_mean, float)
+    y = np.asarray(phi_var, float)
+    if x.shape != y.shape or x.ndim != 1 or x.size < 2 or np.ptp(x) == 0:
+        raise InputError(f"a line needs at least two points with different phi_mean; got {x.size}")
+    k = x.size
+    design = np.column_stack((x, np.ones(k)))
+    coef, *_ = np.linalg.lstsq(design, y, rcond=None)
+    slope, offset = coef
+    if k > 2:
+        resid = y - design @ coef
+        cov = np.linalg.inv(design.T @ design) * (resid @ resid) / (k - 2)
+    else:
+        cov = np.full((2, 2), np.nan)
+    intercept = -offset / slope
+    grad = np.array([offset / slope**2, -1.0 / slope])  # d(intercept)/d(slope, offset)
+    var = grad @ cov @ grad
+    return LineFit(float(slope), float(math.sqrt(cov[0, 0])), float(offset), float(math.sqrt(cov[1, 1])),
+                   float(intercept), float(math.sqrt(var)) if var >= 0 else float("nan"), k)
+
+
+def group_value(record, key: str) -> str:
+    """The value of `key` for one `store.Summarised`, as text (numbers as ``%g``).
+
+    Looked up in a campaign point's attributes (``mu``, ``phi_target``, ``seed``, ``engine``,
+    ...), then its engine parameters, then the analysis parameters (``label`` from
+    ``granopack analyze --label``, ``region``, ...).
+
+    Raises
+    ------
+    InputError
+        If the record has no such key (the message lists the keys it has).
+    """
+    places = (record.point, record.point.get("parameters") or {}, record.parameters)
+    for place in places:
+        if isinstance(place, dict) and key in place and place[key] is not None:
+            value = place[key]
+            if isinstance(value, float):
+                return f"{value:g}"
+            return str(value)
+    known = sorted({k for place in places if isinstance(place, dict) for k, v in place.items()
+                    if v is not None and not isinstance(v, (dict, list))})
+    raise InputError(f"--group-by {key}: {record.source} has no {key!r} (it has: {', '.join(known) or 'nothing'}); "
+                     "give analysis files a label with 'granopack analyze --label TEXT -o FILE'", key="group_by")
+
+
+def _line(x, y) -> dict:
+    """The fit's fields, or None for each with fewer than two distinct φ̄."""
+    if len(x) >= 2 and np.ptp(x) > 0:
+        return fit_variance_line(x, y).to_dict()
+    return {**{k: None for k in LineFit.__dataclass_fields__}, "points": len(x)}
+
+
+def fit_summaries(records: Sequence, group_by: str | None = None) -> dict:
+    """σ²(φ̄) fitted over every record, and over each group when `group_by` is given.
+
+    Parameters
+    ----------
+    records : sequence of granopack.store.Summarised
+    group_by : str, optional
+        A key of :func:`group_value`.
+
+    Returns
+    -------
+    dict
+        ``intercept``, ``intercept_err``, ``slope``, ``slope_err``, ``offset``, ``offset_err``,
+        ``points`` (the pooled fit), ``runs`` (per record ``source``, ``phi_mean``, ``phi_var``
+        and ``group``), and with `group_by` ``group_by`` and ``groups``: group value -> the same
+        fit fields (None where a group has fewer than two distinct φ̄).
+
+    Raises
+    ------
+    InputError
+        With fewer than two distinct φ̄ over all records, or a record without a finite φ̄ or σ².
+    """
+    runs = []
+    for r in records:
+        phi, var = r.summary.get("phi_mean"), r.summary.get("phi_var")
+        if not all(isinstance(v, (int, float)) and math.isfinite(v) for v in (phi, var)):
+            raise InputError(f"{r.source} has no finite phi_mean and phi_var (phi_mean {phi!r}, phi_var {var!r}); "
+                             "nothing was counted in it")
+        runs.append({"source": r.source, "phi_mean": float(phi), "phi_var": float(var),
+                     "group": None if group_by is None else group_value(r, group_by)})
+    x = np.array([r["phi_mean"] for r in runs])
+    y = np.array([r["phi_var"] for r in runs])
+    if len(runs) < 2 or np.ptp(x) == 0:
+        raise InputError(f"a line needs at least two points with different phi_mean; got {len(runs)} point"
+                         f"{'s' if len(runs) != 1 else ''}" + (" with the same phi_mean" if len(runs) > 1 else ""))
+    out = {**fit_variance_line(x, y).to_dict(), "runs": runs}
+    if group_by is not None:
+        out["group_by"] = group_by
+        out["groups"] = {}
+        for value in sorted({r["group"] for r in runs}, key=_natural):
+            sel = [r for r in runs if r["group"] == value]
+            out["groups"][value] = _line(np.array([r["phi_mean"] for r in sel]),
+                                         np.array([r["phi_var"] for r in sel]))
+    return out
+
+
+def _natural(text: str):
+    """Numbers in numeric order, then other text."""
+    try:
+        return (0, float(text), "")
+    except ValueError:
+        return (1, 0.0, text)
+
+
+def plot_fit(result: dict, path, *, title: str | None = None) -> str:
+    """σ² against φ̄: the points (markers by group), each group's line and the pooled line, each
+    line drawn to its intercept and labelled with it. `result` as :func:`fit_summaries`."""
+    fig, ax = _figures.figure()
+    groups = result.get("groups") or {None: None}
+    key = result.get("group_by")
+    x_lo = min(r["phi_mean"] for r in result["runs"])
+    for marker, (value, fit) in zip("os^Dv<>ph*", groups.items()):
+        sel = [r for r in result["runs"] if r["group"] == value]
+        name = "points" if value is None else f"{key} = {value}".replace("$", r"\$")
+        points, = ax.plot([r["phi_mean"] for r in sel], [r["phi_var"] for r in sel], marker, ls="", ms=6,
+                          mfc="none", label=name)
+        if fit is not None and fit["slope"] is not None:
+            _draw_line(ax, fit, min(r["phi_mean"] for r in sel), points.get_color(), "--", name)
+    _draw_line(ax, result, x_lo, "k", "-", "all points" if key else "fit")
+    ax.axhline(0, color="0.6", lw=0.6)
+    ax.set_xlabel("φ̄ (mean local area fraction)")
+    ax.set_ylabel("σ² (variance of φ)")
+    if title:
+        ax.set_title(title, fontsize=9)
+    ax.legend(frameon=False, fontsize=7)
+    return _figures.save(fig, path)
+
+
+def _draw_line(ax, fit: dict, x_lo: float, color, style: str, name: str) -> None:
+    err = fit["intercept_err"]
+    x_hi = fit["intercept"] if math.isfinite(fit["intercept"]) and fit["intercept"] > x_lo else x_lo + 0.05
+    xs = np.linspace(x_lo, x_hi, 50)
+    spread = "" if err is None or not math.isfinite(err) else f" ± {err:.3f}"
+    ax.plot(xs, fit["slope"] * xs + fit["offset"], style, color=color, lw=1,
+            label=f"{name}: φ(σ² = 0) = {fit['intercept']:.3f}{spread}")
