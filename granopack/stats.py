@@ -579,8 +579,9 @@ def isotropy_p(gaps, angles, sectors: int = ISOTROPY_SECTORS, bins: int = ISOTRO
     Each bond falls into one of `sectors` sectors of its direction α ∈ [0, π) against the x
     axis, of width π / sectors, the first centred on the axis (four sectors: around 0°, 45°,
     90°, 135°). The gaps are cut into `bins` bins of equal pooled count (fewer, down to 2, if
-    a cell would expect fewer than 5 gaps; tied gaps share a bin) and the sector × bin table
-    of counts is tested for homogeneity with Pearson's χ² (no continuity correction,
+    a cell would expect fewer than 5 gaps; gaps equal to 1e-9 of the largest |s| are ties and
+    share a bin) and the sector × bin table of counts is tested for homogeneity with
+    Pearson's χ² (no continuity correction,
     (sectors − 1)(bins − 1) degrees of freedom): a small p means P(s) differs between
     directions. Empty sectors (a lattice's missing directions) are left out. The χ² test takes
     the bonds as independent; neighbouring bonds are not quite, so the rate of p < α on
@@ -609,6 +610,9 @@ def isotropy_p(gaps, angles, sectors: int = ISOTROPY_SECTORS, bins: int = ISOTRO
     a = np.asarray(angles, np.float64)
     if s.size == 0 or not (np.isfinite(s).all() and np.isfinite(a).all()):
         return math.nan
+    scale = float(np.abs(s).max())
+    if scale > 0:  # gaps equal but for rounding (a lattice's) are ties, not different values
+        s = np.round(s / (1e-9 * scale))
     sector = bond_sectors(a, sectors)
     occupied = np.unique(sector)
     if occupied.size < 2:
