@@ -206,22 +206,26 @@ class _Moments:
         return _mean(np.abs(self.psi6))
 
     # The paper's further measurements. Subclasses give `_frames_of()`: per frame, the slices of
-    # its particle and pair samples, and `_particle_ids`, `_particle_radii`.
+    # its particle and pair samples and whether every particle with a cell counts (then both
+    # ends of every pair do), and `_particle_ids`, `_particle_radii`.
 
     @property
     def psi6_global(self) -> float:
         """|Σ_i ψ6_i| / K per frame, pooled as the particle-weighted mean over frames
         (1 on a triangular lattice, 0 on a square one, about 1/sqrt(K) when disordered)."""
-        total = sum(abs(self.psi6[p].sum()) for p, _ in self._frames_of())
+        total = sum(abs(self.psi6[p].sum()) for p, _, _ in self._frames_of())
         return float(total / self.psi6.size) if self.psi6.size else math.nan
 
     @property
     def q6(self) -> float:
         """Q6 of each frame's bonds (:func:`q6_planar`), pooled as the bond-weighted mean over frames."""
-        if self.gap_angles.size == 0:
+        a = self.gap_angles
+        if a.size == 0 or not np.isfinite(a).all():
             return math.nan
-        return float(sum(q6_planar(self.gap_angles[b]) * self.gap_angles[b].size
-                         for _, b in self._frames_of() if self.gap_angles[b].size) / self.gap_angles.size)
+        starts = np.array([b.start or 0 for _, b, _ in self._frames_of()], np.int64)
+        sizes = np.diff(np.append(starts, a.size))
+        starts, sizes = starts[sizes > 0], sizes[sizes > 0]
+        return float(np.sum(_q6_of_runs(a, starts, sizes) * sizes) / a.size)
 
     def s_max_rs(self, bandwidth_rs: float = PEAK_BANDWIDTH_RS) -> float:
         """The peak of P(s / r_S) over every counted pair (:func:`gap_peak`)."""
@@ -258,8 +262,9 @@ class _Moments:
         """Θ_j (rad) of every measured neighbour j of every counted particle (:func:`granocentric_angles`):
         a pair gives one angle per counted end."""
         parts = []
-        for p, b in self._frames_of():
-            counted = np.isin(self.gap_ids[b], self._particle_ids[p])
+        for p, b, everyone in self._frames_of():
+            ids = self.gap_ids[b]
+            counted = np.ones(ids.shape, bool) if everyone else np.isin(ids, self._particle_ids[p])
             parts.append(granocentric_angles(self.gaps[b], self.gap_radii[b], counted))
         return np.concatenate(parts) if parts else np.empty(0)
 
@@ -347,8 +352,8 @@ class FrameStats(_Moments):
         """Number of counted particles K."""
         return int(self.phi.size)
 
-    def _frames_of(self) -> list[tuple[slice, slice]]:
-        return [(slice(None), slice(None))]
+    def _frames_of(self) -> list[tuple[slice, slice, bool]]:
+        return [(slice(None), slice(None), self.phi.size == self.n_atoms - self.n_empty)]
 
     @property
     def _particle_ids(self) -> np.ndarray:
@@ -557,13 +562,19 @@ def q6_planar(angles) -> float:
     float
         Q6 in [0, 1]; NaN without bonds or with a non-finite angle.
     """
-    a = np.asarray(angles, np.float64)
+    a = np.asarray(angles, np.float64).ravel()
     if a.size == 0 or not np.isfinite(a).all():
         return math.nan
-    total = _Q6_WEIGHTS[0]
-    for m in (2, 4, 6):
-        total += 2.0 * _Q6_WEIGHTS[m] * abs(np.exp(1j * m * a).mean()) ** 2
-    return float(math.sqrt(total))
+    return float(_q6_of_runs(a, np.zeros(1, np.int64), np.array([a.size]))[0])
+
+
+def _q6_of_runs(a: np.ndarray, starts: np.ndarray, sizes: np.ndarray) -> np.ndarray:
+    """Q6 of each run ``a[start:start + size]`` of bond angles (runs consecutive, non-empty)."""
+    z2 = np.exp(2j * a)
+    q6 = np.full(starts.size, _Q6_WEIGHTS[0])
+    for m, zm in ((2, z2), (4, z2 * z2), (6, z2 * z2 * z2)):  # the means of exp(i m α) per run
+        q6 += 2.0 * _Q6_WEIGHTS[m] * np.abs(np.add.reduceat(zm, starts) / sizes) ** 2
+    return np.sqrt(q6)
 
 
 def bond_sectors(angles, sectors: int = ISOTROPY_SECTORS) -> np.ndarray:
@@ -907,8 +918,9 @@ class PooledStats(_Moments):
         """Number of frames pooled."""
         return len(self.frames)
 
-    def _frames_of(self) -> list[tuple[slice, slice]]:
-        return [(slice(*f.particles), slice(*f.pairs)) for f in self.frames]
+    def _frames_of(self) -> list[tuple[slice, slice, bool]]:
+        return [(slice(*f.particles), slice(*f.pairs), f.particles[1] - f.particles[0] == f.n_atoms - f.n_empty)
+                for f in self.frames]
 
     @property
     def _particle_ids(self) -> np.ndarray:
