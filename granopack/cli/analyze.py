@@ -69,7 +69,7 @@ def add_parser(sub) -> None:
     p.add_argument("--peak-bandwidth", type=number(float, 0, lo_open=True), default=PEAK_BANDWIDTH_RS,
                    metavar="S", help="bandwidth of the kernel density estimate that locates the peak s_max of "
                    f"P(s), in units of r_S (default {PEAK_BANDWIDTH_RS:g}: s_max to 0.001 r_S)")
-    p.add_argument("--label", type=_typed(check_label),
+    p.add_argument("--label",
                    help="a label stored with -o (parameters 'label'); 'granopack fit --group-by label' groups by it")
     p.add_argument("--plot", metavar="DIR", help="write P(phi) (with P_L and P_S), P(s), P(s) by species pair "
                    "(s_max and the knee marked) and P(s) by bond direction as PNGs into DIR")
@@ -147,6 +147,8 @@ def _check_plot_folder(folder: str) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.label is not None:
+        check_label(args.label)
     for name in args.inputs:
         if not os.path.exists(name):
             raise InputError(f"{name}: no such file")
