@@ -4,7 +4,8 @@
 
 Prints the time per frame of reading and of tessellating + measuring, and particle-frames per
 second of `stats.analyze` with 1 and 2 worker processes (median of the repeats), and the
-speed-up. Target: >= 3e5 particle-frames/s with 2 jobs.
+speed-up, and the time of the pooled summary (`PooledStats.summary()`: the paper's
+measurements over the 3 × 10⁶ pooled pairs). Target: >= 3e5 particle-frames/s with 2 jobs.
 """
 from __future__ import annotations
 
@@ -59,9 +60,13 @@ def main() -> None:
                 runs.append(FRAMES * N / (time.perf_counter() - t))
                 assert result.n_frames == FRAMES
             rates[jobs] = statistics.median(runs)
+        t = time.perf_counter()
+        result.summary()
+        t_summary = time.perf_counter() - t
     print(f"read {t_read * 1e3:.1f} ms/frame; tessellate + measure {t_measure * 1e3:.1f} ms/frame")
     print(f"particle-frames/s (median of {args.repeats}): 1 job {rates[1]:.3g}, 2 jobs {rates[2]:.3g}, "
           f"speed-up {rates[2] / rates[1]:.2f}")
+    print(f"summary of the {FRAMES} pooled frames: {t_summary:.2f} s")
 
 
 if __name__ == "__main__":

@@ -631,8 +631,8 @@ def isotropy_p(gaps, angles, sectors: int = ISOTROPY_SECTORS, bins: int = ISOTRO
     bins = max(2, min(bins, s.size // (5 * occupied.size)))
     cuts = np.unique(np.quantile(s, np.linspace(0, 1, bins + 1)[1:-1]))
     column = np.searchsorted(cuts, s, side="right")
-    table = np.zeros((sectors, cuts.size + 1), np.int64)
-    np.add.at(table, (sector, column), 1)
+    table = np.bincount(sector * (cuts.size + 1) + column, minlength=sectors * (cuts.size + 1))
+    table = table.reshape(sectors, cuts.size + 1)
     table = table[table.sum(axis=1) > 0][:, table.sum(axis=0) > 0]
     if table.shape[1] < 2:
         return 1.0
