@@ -48,8 +48,11 @@ def add_parser(sub) -> None:
         description=f"Read packings frame by frame ({'; '.join(kinds)}; optionally gzip-compressed), build their "
         "Laguerre tessellations and pool phi_i = pi r_i^2 / V_i, the edge-to-edge gaps s and the neighbour counts "
         "over all frames of all files. Prints phi_mean, phi_var (population variance), s_mean/r_S, s_std/r_S "
-        "(r_S the smallest radius), n_mean, the particles counted, the empty cells (disks hidden by "
-        "overlapping neighbours, never counted) and the frames. A packing whose global area fraction exceeds 1, "
+        "(r_S the smallest radius), the paper's measurements (s_max, the peak of P(s), pooled and per species "
+        "pair LL/LS/SS; the knee of P(s); p_z, the fraction of gaps below --contact-threshold; the range of the "
+        "granocentric angles Theta_j / pi; psi6 global and mean local; Q6 of the in-plane bonds; isotropy_p, a "
+        "chi-square test of P(s) across four sectors of bond direction), n_mean, the particles counted, the empty "
+        "cells (disks hidden by overlapping neighbours, never counted) and the frames (definitions: docs/hdf5.md). A packing whose global area fraction exceeds 1, "
         "or with more than 10%% of its cells empty, is refused (exit 2) unless --allow-overlaps; any phi_i > 1 "
         "gives one warning line with the count.",
     )
