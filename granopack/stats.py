@@ -75,8 +75,8 @@ from .tessellation import laguerre
 
 __all__ = ["Region", "FrameStats", "FrameInfo", "PooledStats", "Histogram", "OverlapWarning", "measure", "pool",
            "analyze", "parse_region", "radius_distribution", "Measured", "SUMMARY_KEYS", "MAX_EMPTY_FRACTION",
-           "PAIRS", "CONTACT_THRESHOLD_RS", "PEAK_BANDWIDTH_RS", "gap_density", "gap_peak", "bond_sectors", "gap_knee", "granocentric_angles",
-           "q6_planar", "isotropy_p"]
+           "PAIRS", "CONTACT_THRESHOLD_RS", "PEAK_BANDWIDTH_RS", "gap_density", "gap_peak", "gap_knee",
+           "granocentric_angles", "q6_planar", "bond_sectors", "isotropy_p"]
 
 #: The keys of :meth:`PooledStats.summary` (and of ``granopack analyze --json``), in table order.
 SUMMARY_KEYS = ("phi_mean", "phi_var", "s_mean_rs", "s_std_rs", "s_max_rs", "s_max_rs_by_pair", "s_knee_rs",

@@ -377,12 +377,15 @@ def summary_of(path) -> dict:
 
 
 def _summary_in(group, name: str) -> dict:
-    attrs = group["summary"].attrs
-    out = {k: _scalar(attrs[k]) for k in SUMMARY_KEYS + ("r_small", "length_unit") if k in attrs}
-    for key in SUMMARY_KEYS:
-        parts = {sub: _scalar(attrs[f"{key}_{sub}"]) for sub in PAIRS if f"{key}_{sub}" in attrs}
-        if parts:
-            out[key] = parts
+    try:
+        attrs = group["summary"].attrs
+        out = {k: _scalar(attrs[k]) for k in SUMMARY_KEYS + ("r_small", "length_unit") if k in attrs}
+        for key in SUMMARY_KEYS:
+            parts = {sub: _scalar(attrs[f"{key}_{sub}"]) for sub in PAIRS if f"{key}_{sub}" in attrs}
+            if parts:
+                out[key] = parts
+    except (KeyError, ValueError, TypeError, OSError) as exc:
+        raise InputError(f"{name} is damaged: {exc}; expected the layout of docs/hdf5.md") from None
     missing = [k for k in SUMMARY_KEYS if k not in out]
     if missing:  # written before the summary held them: measure them from the samples
         measured = _analysis_in(group, name).pooled.summary()
@@ -578,21 +581,21 @@ def read_summaries(path) -> list[Summarised]:
         is_campaign = False  # _open says what is wrong with it
     if not is_campaign:
         with _open(path) as h5:
-            return [_summarised(h5, name, name)]
+            return [_summarised(h5, name)]
     with h5py.File(name, "r") as h5:
         if not bool(h5.attrs.get("complete", False)):
             raise InputError(f"{name} is not a complete granopack campaign file")
-        out = [_summarised(h5["points"][k], f"{name}:/points/{k}", f"{name}:/points/{k}") for k in h5["points"]]
+        out = [_summarised(h5["points"][k], f"{name}:/points/{k}") for k in h5["points"]]
     return sorted(out, key=lambda s: int(s.point.get("index", 0)))
 
 
-def _summarised(group, source: str, name: str) -> Summarised:
+def _summarised(group, source: str) -> Summarised:
     try:
         parameters = json.loads(_str(group.attrs.get("parameters", "{}")))
         point = {k: _scalar(v) for k, v in group["point"].attrs.items()} if "point" in group else {}
         for k in ("parameters", "swept"):
             if isinstance(point.get(k), str):
                 point[k] = json.loads(point[k])
-        return Summarised(source=source, summary=_summary_in(group, name), parameters=parameters, point=point)
     except (KeyError, ValueError, TypeError, OSError) as exc:
-        raise InputError(f"{name} is damaged: {exc}; expected the layout of docs/hdf5.md") from None
+        raise InputError(f"{source} is damaged: {exc}; expected the layout of docs/hdf5.md") from None
+    return Summarised(source=source, summary=_summary_in(group, source), parameters=parameters, point=point)

@@ -52,9 +52,9 @@ def add_parser(sub) -> None:
         "pair LL/LS/SS; the knee of P(s); p_z, the fraction of gaps below --contact-threshold; the range of the "
         "granocentric angles Theta_j / pi; psi6 global and mean local; Q6 of the in-plane bonds; isotropy_p, a "
         "chi-square test of P(s) across four sectors of bond direction), n_mean, the particles counted, the empty "
-        "cells (disks hidden by overlapping neighbours, never counted) and the frames (definitions: docs/hdf5.md). A packing whose global area fraction exceeds 1, "
-        "or with more than 10%% of its cells empty, is refused (exit 2) unless --allow-overlaps; any phi_i > 1 "
-        "gives one warning line with the count.",
+        "cells (disks hidden by overlapping neighbours, never counted) and the frames (definitions: docs/hdf5.md). "
+        "A packing whose global area fraction exceeds 1, or with more than 10%% of its cells empty, is refused "
+        "(exit 2) unless --allow-overlaps; any phi_i > 1 gives one warning line with the count.",
     )
     p.add_argument("inputs", nargs="+", metavar="DUMP", help="input files, analysed in the order given")
     p.add_argument("-o", "--output", metavar="OUT.h5", help="write every sample to an HDF5 analysis file (docs/hdf5.md)")

@@ -26,7 +26,8 @@ def add_parser(sub) -> None:
                    help="also fit each group of points with the same KEY: a campaign point's attribute or engine "
                    "parameter (mu, phi_target, seed, engine, ...) or an analysis parameter (label, from "
                    "'granopack analyze --label', region, ...)")
-    p.add_argument("--plot", metavar="DIR", help=f"write {FIGURE} (sigma^2 against phi_mean, points and lines) into DIR")
+    p.add_argument("--plot", metavar="DIR",
+                   help=f"write {FIGURE} (sigma^2 against phi_mean, points and lines) into DIR")
     add_json_flag(p)
     p.set_defaults(run=run)
 
