@@ -23,7 +23,7 @@ from .engines import ENGINES
 from .parameters import MAX_SEED, GrowthParameters
 from . import _checks
 from .errors import InputError
-from .families import measured_families
+from .families import GAP_UNITS, check_specs, default_families, parse_spec
 from .granocentric import CONSTRUCTIONS, REDISTRIBUTIONS
 from .scheduling import LOCAL, BatchSettings, executor_kinds
 
@@ -205,15 +205,13 @@ def _campaign(path: Path, doc: dict, *, check_output: bool = True) -> Campaign:
                 for k in ("phi_bins", "gap_bins")}
 
     mod = _table(doc, "model", default={})
-    _keys(mod, "model", {"gaps", "samples", "redistribute", "construction"})
-    families = measured_families()
-    gaps = mod.get("gaps", list(families))
-    if not isinstance(gaps, list) or not all(isinstance(g, str) for g in gaps) or len(set(gaps)) != len(gaps):
-        raise InputError(f"model.gaps must be a list of distinct names from {', '.join(families)}, got {gaps!r}")
-    for i, g in enumerate(gaps):
-        _checks.choice(g, f"model.gaps[{i}]", families)
+    _keys(mod, "model", {"gaps", "gap_unit", "samples", "redistribute", "construction"})
+    gaps = check_specs(mod.get("gaps", list(default_families())), "model.gaps")
+    gap_unit = _checks.choice(_value(mod, "model.gap_unit", "rs"), "model.gap_unit", GAP_UNITS)
     model = {
         "gaps": gaps,
+        # only where it changes the laws (so that a point's key stays what its results depend on)
+        **({"gap_unit": gap_unit} if any(parse_spec(g, own=True, files=False).numbers for g in gaps) else {}),
         "samples": _checks.integer(_value(mod, "model.samples", 10_000), "model.samples", 100, 10**8),
         "redistribute": _checks.choice(_value(mod, "model.redistribute", "paper"), "model.redistribute",
                                        REDISTRIBUTIONS),

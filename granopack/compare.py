@@ -5,7 +5,8 @@ Plain arrays in, small result objects and PNGs out:
 - :func:`compare`: differences in φ̄ and σ² and two distances between the distributions, the
   two-sample Kolmogorov–Smirnov statistic (with its p-value) and the 1-Wasserstein distance;
 - :func:`predict_families`: the P(s) families of :mod:`granopack.families` built from one
-  measured run (the paper's four: P^exp, P^exp,cut, P^λ and P^δ with λ = s̄ of the measured gaps);
+  measured run (default the paper's four: P^exp, P^exp,cut, P^λ and P^δ with λ = s̄ of the
+  measured gaps; also P^exp_ij, the measured gaps by species pair, and laws of numbers in r_S);
 - :func:`compare_runs`: every run of an analysis file against those families (``granopack compare``);
 - :func:`plot_pdf`, :func:`plot_variance_plane`, :func:`plot_neighbours`: overlay of measured and
   predicted P(φ), the σ²(φ̄) plane with measured points and model curves (Fig. 5a) and n̄(φ̄)
@@ -23,8 +24,8 @@ from scipy import stats
 
 from . import _figures
 from .errors import InputError
-from .families import GAP_FAMILIES, Empirical, predict_laws, sweep_families
-from .granocentric import ModelResult, Sweep, simulate, sweep
+from .families import GAP_FAMILIES, Empirical, default_families, pair_radii, parse_spec, predict_laws, sweep_families
+from .granocentric import ModelResult, Sweep, simulate, size_distribution, sweep
 from .stats import radius_distribution
 
 __all__ = ["Comparison", "compare", "compare_runs", "plot_neighbours", "plot_pdf", "plot_variance_plane",
@@ -109,47 +110,58 @@ def compare(measured_phi, model) -> Comparison:
     )
 
 
-def predict_families(gaps, r_small: float, radii=None, weights=None, *, names=None, samples: int = 10_000,
-                     seed: int | None = 0, negative: str = "error", **options) -> dict[str, ModelResult]:
+def predict_families(gaps, r_small: float, radii=None, weights=None, *, specs=None, samples: int = 10_000,
+                     seed: int | None = 0, negative: str = "error", unit: str = "rs", load=None,
+                     **options) -> dict[str, ModelResult]:
     """The model for one measured run with the P(s) families built from its gaps.
 
     Parameters
     ----------
     gaps : (K,) array_like of float, or Empirical
         Measured edge-to-edge gaps s >= 0 (pooled), in the length unit of the radii (an
-        `Empirical` is used as it is: its negative gaps are already handled).
+        `Empirical` is used as it is: its negative gaps are already handled; it carries
+        ``pair_radii`` for ``empirical-by-species``).
     r_small : float
         r_S, the smallest radius: P^exp,cut keeps s < r_S.
     radii, weights : optional
         P(r), as for `granocentric.simulate` (default the paper's bidisperse mixture).
-    names : sequence of str, optional
-        Families of :data:`granopack.families.GAP_FAMILIES` that can be built from measured
-        gaps (default all of them: the paper's four, ``empirical``, ``empirical-cut``,
-        ``exponential`` and ``delta``, the last two with λ = s̄ of `gaps`).
+    specs : sequence of str or families.Spec, optional
+        Gap specs (:func:`granopack.families.predict_laws`): names of families built from the
+        measured gaps (default :func:`granopack.families.default_families`, the paper's four:
+        ``empirical``, ``empirical-cut``, ``exponential`` and ``delta``, the last two with
+        λ = s̄ of `gaps`), specs of numbers such as ``"delta:0.3"`` (in `unit`), and, with
+        `load`, ``NAME:FILE.h5``.
     samples, seed : int
         Per family; every family uses the same seed.
     negative : {"error", "clip", "drop"}
         Negative measured gaps (overlaps), as for `granocentric.Empirical`.
+    unit : {"rs", "length"}
+        Lengths of specs of numbers: in r_S of `radii` (default), or in the radii's unit.
+    load : callable, optional
+        ``load(path) -> stats.Measured``, for specs naming a file.
     **options
         ``redistribute``, ``construction``, ``block``, ``jobs`` for `granocentric.simulate`.
 
     Returns
     -------
     dict
-        Family name -> ModelResult, in the order of `names`.
+        Spec -> ModelResult, in the order of `specs`.
     """
     measured = gaps if isinstance(gaps, Empirical) else Empirical(gaps, negative=negative)
-    laws = predict_laws(measured, r_small, names)
+    rs = float(size_distribution(radii, weights)[0].min())
+    laws = predict_laws(measured, r_small, specs, rs=rs, unit=unit, load=load, negative=negative)
     return {k: simulate(g, radii, weights, samples=samples, seed=seed, **options) for k, g in laws.items()}
 
 
-def compare_runs(pooled, source: str, *, radii=None, weights=None, samples: int = 10_000, seed: int | None = 0,
-                 negative: str = "error", plot_dir=None, **options) -> dict:
+def compare_runs(pooled, source: str, *, specs=None, unit: str = "rs", load=None, radii=None, weights=None,
+                 samples: int = 10_000, seed: int | None = 0, negative: str = "error", plot_dir=None,
+                 **options) -> dict:
     """Every run of an analysis against the model's families (``granopack compare``).
 
     A run is the consecutive frames of one source file. For each, the model is run with the
-    families :func:`predict_families` builds from the run's gaps and with the run's measured
-    P(r) (its distinct radii, weighted by how often each occurs), unless `radii` is given.
+    gap laws of `specs` built from the run's gaps (:func:`predict_families`) and with the
+    run's measured P(r) (its distinct radii, weighted by how often each occurs), unless
+    `radii` is given.
 
     Parameters
     ----------
@@ -157,6 +169,14 @@ def compare_runs(pooled, source: str, *, radii=None, weights=None, samples: int 
         The analysis (``read_analysis(path).pooled``).
     source : str
         The analysis file's name, for messages and the output.
+    specs : sequence of str, optional
+        Gap specs, as for :func:`predict_families` (default the paper's four families).
+        ``empirical-by-species`` draws each run's gaps by the species (particle types, one
+        radius each) of both disks.
+    unit : {"rs", "length"}
+        Lengths of specs of numbers: r_S of the radii in use (default) or their own unit.
+    load : callable, optional
+        ``load(path) -> stats.Measured`` for specs naming a file (the same law for every run).
     radii, weights : sequence of float, optional
         One P(r) for every run instead of the measured ones (`weights` default equal).
     samples, seed, negative, **options
@@ -167,12 +187,17 @@ def compare_runs(pooled, source: str, *, radii=None, weights=None, samples: int 
     Returns
     -------
     dict
-        ``{"file", "samples", "runs": [{"source", "n_frames", "measured": {phi_mean, phi_var,
-        s_mean, r_small, n_mean, n_particles}, "radii", "weights", "models": {family: summary
-        and comparison}, ["plot"]}], ["plots"]}``; lengths in the unit of the radii.
+        ``{"file", "samples", "length_unit", "gap_unit", "runs": [{"source", "n_frames",
+        "measured": {phi_mean, phi_var, s_mean, s_mean_rs, r_small, n_mean, n_particles},
+        "radii", "weights", "models": {spec: label, summary and comparison}, ["plot"]}], ["plots"]}``;
+        lengths in ``length_unit``, the unit of the radii (``s_mean_rs``: in r_S).
     """
     if weights is not None and radii is None:
         raise InputError("--weights needs --radii")
+    parsed = [parse_spec(s, "--gaps", own=True, files=load is not None)
+              for s in (default_families() if specs is None else specs)]
+    by_species = any(p.own and p.family.by_species for p in parsed)
+    labels = {p.text: p.label for p in parsed}
     runs, per_family = [], {}
     measured_points = ([], [], [])
     for r, run in enumerate(pooled.runs()):
@@ -188,16 +213,19 @@ def compare_runs(pooled, source: str, *, radii=None, weights=None, samples: int 
         else:
             run_radii, run_weights = radii, weights
         try:
-            measured_gaps = Empirical(gaps, negative=negative)
-            models = predict_families(measured_gaps, r_small, run_radii, run_weights, samples=samples, seed=seed,
-                                      **options)
+            pairs = (pair_radii(pooled.gap_types[p0:p1], pooled.phi_types[k0:k1], pooled.phi_radii[k0:k1])
+                     if by_species else None)
+            measured_gaps = Empirical(gaps, negative=negative, pairs=pairs)
+            models = predict_families(measured_gaps, r_small, run_radii, run_weights, specs=parsed, samples=samples,
+                                      seed=seed, unit=unit, load=load, negative=negative, **options)
         except InputError as exc:
             hint = " (see --negative-gaps)" if exc.key == "negative" else ""
             raise InputError(f"{where}: {exc}{hint}") from None
         first = next(iter(models.values()))
         measured = {"phi_mean": float(phi.mean()), "phi_var": float(phi.var()),
-                    "s_mean": float(measured_gaps.mean), "r_small": float(r_small),
-                    "n_mean": float(pooled.neighbours[k0:k1].mean()), "n_particles": int(phi.size)}
+                    "s_mean": float(measured_gaps.mean), "s_mean_rs": float(measured_gaps.mean) / float(r_small),
+                    "r_small": float(r_small), "n_mean": float(pooled.neighbours[k0:k1].mean()),
+                    "n_particles": int(phi.size)}
         for k, v in zip(("phi_mean", "phi_var", "n_mean"), measured_points):
             v.append(measured[k])
         row = {"source": src, "n_frames": n_frames, "measured": measured,
@@ -205,12 +233,14 @@ def compare_runs(pooled, source: str, *, radii=None, weights=None, samples: int 
                "models": {}}
         for key, res in models.items():
             per_family.setdefault(key, []).append(res)
-            row["models"][key] = {**res.summary(), **compare(phi, res).to_dict()}
+            row["models"][key] = {"label": labels[key], **res.summary(), **compare(phi, res).to_dict()}
         if plot_dir is not None:
-            row["plot"] = plot_pdf(phi, {GAP_FAMILIES[k].label: v for k, v in models.items()},
-                                   os.path.join(plot_dir, f"compare_run{r:04d}_pdf.png"), title=str(src))
+            title = (f"{os.path.basename(str(src))}: measured φ̄ = {measured['phi_mean']:.3f}, "
+                     f"s̄ = {measured['s_mean_rs']:.3g} r_S")
+            row["plot"] = plot_pdf(phi, {labels[k]: v for k, v in models.items()},
+                                   os.path.join(plot_dir, f"compare_run{r:04d}_pdf.png"), title=title)
         runs.append(row)
-    out = {"file": source, "samples": samples, "runs": runs}
+    out = {"file": source, "samples": samples, "length_unit": pooled.length_unit, "gap_unit": unit, "runs": runs}
     if plot_dir is not None:
         s_bar = [row["measured"]["s_mean"] for row in runs]
         grid = np.unique(np.concatenate([sweep_range(min(s_bar)), sweep_range(max(s_bar))]))
@@ -218,7 +248,7 @@ def compare_runs(pooled, source: str, *, radii=None, weights=None, samples: int 
         curves = {GAP_FAMILIES[name].label + " sweep": sweep(name, grid, runs[0]["radii"], runs[0]["weights"],
                                                              samples=samples, seed=seed, **sweep_options)
                   for name in sweep_families()}
-        points = {GAP_FAMILIES[k].label: v for k, v in per_family.items()}
+        points = {labels[k]: v for k, v in per_family.items()}
         out["plots"] = [
             plot_variance_plane(os.path.join(plot_dir, "compare_variance.png"),
                                 measured=measured_points[:2], curves=curves, points=points),
@@ -261,10 +291,10 @@ def plot_pdf(measured_phi, models: Mapping[str, object], path, *, bins: int = 60
     for marker, (label, a) in zip("os^Dv<>", arrays.items()):
         dens, _ = np.histogram(a, bins=edges, density=True)
         ax.plot(centres, dens, marker, ms=3.5, mfc="none", ls="", label=_figures.tex(label))
-    ax.set_xlabel("φ")
-    ax.set_ylabel("P(φ)")
+    ax.set_xlabel("local area fraction φ (1)")
+    ax.set_ylabel("P(φ) (probability density)")
     if title:
-        ax.set_title(title)
+        ax.set_title(title, fontsize=9)
     ax.legend(fontsize=8)
     return _figures.save(fig, path)
 

@@ -46,7 +46,7 @@ import numpy as np
 from . import _checks
 from ._constants import PAPER_RADII, PAPER_WEIGHTS
 from .errors import InputError
-from .families import Contact, Delta, Empirical, Exponential, _Gaps, family as _family, sweep_families
+from .families import Contact, Delta, Empirical, EmpiricalBySpecies, Exponential, PairTable, _Gaps, family as _family, sweep_families
 
 __all__ = [
     "ANGLE_TOL",
@@ -54,6 +54,7 @@ __all__ = [
     "Contact",
     "Delta",
     "Empirical",
+    "EmpiricalBySpecies",
     "Exponential",
     "ModelResult",
     "PAPER_RADII",
@@ -62,6 +63,7 @@ __all__ = [
     "Sweep",
     "THETA_C",
     "simulate",
+    "size_distribution",
     "sweep",
 ]
 
@@ -179,9 +181,20 @@ class ModelResult:
         """Standard error of n̄: std(n) / √M."""
         return self._stats["n_mean_se"]
 
+    @property
+    def r_small(self) -> float:
+        """r_S, the smallest of the radii of P(r) (length unit): the unit of ``s_mean_rs``."""
+        return float(self.radii.min())
+
     def summary(self) -> dict[str, float]:
-        """The moments and their standard errors as a dict (the CLI's ``--json`` keys)."""
-        return {**self._stats, "samples": self.samples, "s_mean": self.gaps.mean}
+        """The moments and their standard errors as a dict (the CLI's ``--json`` keys).
+
+        Also ``samples``, ``s_mean`` (the mean gap of the P(s), length unit of the radii),
+        ``s_mean_rs`` (the same / r_S) and ``r_small`` (r_S).
+        """
+        s_mean = float(self.gaps.mean)
+        return {**self._stats, "samples": self.samples, "s_mean": s_mean, "s_mean_rs": s_mean / self.r_small,
+                "r_small": self.r_small}
 
     def histogram(self, bins=50, range=None) -> tuple[np.ndarray, np.ndarray]:  # noqa: A002
         """P(φ) as a probability density.
@@ -237,13 +250,16 @@ class Sweep:
     ----------
     family : str
         Name of the family (e.g. ``"delta"``), or the label of the gaps it made.
+    r_small : float
+        r_S, the smallest radius of P(r) (length unit).
     s_mean : (K,) float64
-        The mean gaps s̄ swept, in the length unit of the radii.
+        The mean gaps s̄ swept, in the length unit of the radii (``s_mean / r_small``: in r_S).
     phi_mean, phi_var, n_mean, phi_mean_se, phi_var_se, n_mean_se : (K,) float64
         The moments of each step and their standard errors.
     """
 
     family: str
+    r_small: float
     s_mean: np.ndarray
     phi_mean: np.ndarray
     phi_var: np.ndarray
@@ -253,16 +269,31 @@ class Sweep:
     n_mean_se: np.ndarray
 
     def to_dict(self) -> dict:
-        """Lists for JSON."""
+        """Lists for JSON: ``s_mean`` (length), ``s_mean_rs`` (/ r_S), the moments; and ``r_small``."""
         keys = ("s_mean", "phi_mean", "phi_var", "n_mean", "phi_mean_se", "phi_var_se", "n_mean_se")
-        return {"family": self.family, **{k: getattr(self, k).tolist() for k in keys}}
+        return {"family": self.family, "r_small": self.r_small, "s_mean_rs": (self.s_mean / self.r_small).tolist(),
+                **{k: getattr(self, k).tolist() for k in keys}}
 
 
 # --------------------------------------------------------------------------------------------
 # input checks, in one place
 # --------------------------------------------------------------------------------------------
 
-def _size_distribution(radii, weights) -> tuple[np.ndarray, np.ndarray]:
+def size_distribution(radii=None, weights=None) -> tuple[np.ndarray, np.ndarray]:
+    """The checked P(r) of :func:`simulate`: radii (default the paper's) and weights summing to 1.
+
+    Returns
+    -------
+    radii : (K,) float64
+        Finite and > 0 (length unit of the caller); ``radii.min()`` is r_S.
+    weights : (K,) float64
+        Number fractions, > 0, summing to 1.
+
+    Raises
+    ------
+    InputError
+        Bad radii or weights, or one weight count for another radius count.
+    """
     if radii is None:
         radii = PAPER_RADII
         if weights is None:
@@ -293,7 +324,7 @@ def _check_gaps(gaps) -> _Gaps:
     if not isinstance(gaps, _Gaps):
         if callable(getattr(gaps, "sample", None)) and hasattr(gaps, "mean"):
             return gaps  # duck-typed user distribution
-        raise InputError(f"gaps must be a gap distribution (Delta, Exponential, Empirical, Contact), "
+        raise InputError(f"gaps must be a gap distribution (Delta, Exponential, Empirical, EmpiricalBySpecies, Contact), "
                          f"got {type(gaps).__name__}")
     return gaps
 
@@ -350,19 +381,28 @@ def _chunk_rows(expected: float) -> int:
 
 
 def _chunk(seed_seq, m, radii, cdf, gaps, block, redistribute, construction):
-    """Simulate `m` samples with one random stream. Arrays are laid out (block, rows)."""
+    """Simulate `m` samples with one random stream. Arrays are laid out (block, rows).
+
+    `gaps` is a gap law, or a `families.PairTable` (gaps drawn by the species pair).
+    """
     rng = np.random.default_rng(seed_seq)
-    rc = radii[_species(rng, cdf, m)]
+    by_pair = isinstance(gaps, PairTable)
+    ic = _species(rng, cdf, m)
+    rc = radii[ic]
     total = np.zeros(m)
     count = np.zeros(m, np.int64)
     limit = THETA_C + ANGLE_TOL
     rounds = []
     rows = np.arange(m)
-    rc_act, tot_act = rc, total
+    rc_act, tot_act, ic_act = rc, total, ic
     while rows.size:
         a_rows = rows.size
-        rj = radii[_species(rng, cdf, (block, a_rows))]
-        s = np.asarray(gaps.sample(rng, (block, a_rows)), dtype=float)
+        jc = _species(rng, cdf, (block, a_rows))
+        rj = radii[jc]
+        if by_pair:
+            s = gaps.sample(rng, ic_act, jc)
+        else:
+            s = np.asarray(gaps.sample(rng, (block, a_rows)), dtype=float)
         d = rc_act + rj
         d += s
         theta = np.divide(rj, d)
@@ -392,7 +432,7 @@ def _chunk(seed_seq, m, radii, cdf, gaps, block, redistribute, construction):
         total[rows] = new_tot
         count[rows] += k
         more = k == block  # accepted the whole block: extend this row with another block
-        rows, rc_act, tot_act = rows[more], rc_act[more], new_tot[more]
+        rows, rc_act, tot_act, ic_act = rows[more], rc_act[more], new_tot[more], ic_act[more]
     if redistribute == "paper":
         factor = 1.0 + (THETA_C - total) / THETA_C
     elif redistribute == "exact":
@@ -482,9 +522,11 @@ def simulate(
 
     Parameters
     ----------
-    gaps : Delta, Exponential, Empirical or Contact
+    gaps : Delta, Exponential, Empirical, EmpiricalBySpecies or Contact
         P(s), in the length unit of the radii (any object with ``sample(rng, size)`` and
-        ``mean`` works).
+        ``mean`` works). `EmpiricalBySpecies` draws each gap from the measured gaps of the pair
+        (species of the centre, species of the neighbour); each of `radii` must be one of its
+        measured radii.
     radii : (K,) array_like of float, optional
         Discrete radii of P(r), > 0. Default: the paper's `PAPER_RADII` (43, 29) with
         `PAPER_WEIGHTS` (1 large : 2 small).
@@ -509,7 +551,7 @@ def simulate(
     ModelResult
     """
     gaps = _check_gaps(gaps)
-    r, w = _size_distribution(radii, weights)
+    r, w = size_distribution(radii, weights)
     samples = _checks.integer(samples, "samples", 1)
     seed = _check_seed(seed)
     redistribute = _checks.choice(redistribute, "redistribute", REDISTRIBUTIONS)
@@ -525,9 +567,10 @@ def simulate(
     block = _block_size(expected) if block is None else _checks.integer(block, "block", 1)
     rows = _chunk_rows(expected)
     cdf = np.cumsum(w)[:-1]
+    drawn = gaps.table(r) if isinstance(gaps, EmpiricalBySpecies) else gaps
     sizes = [rows] * (samples // rows) + ([samples % rows] if samples % rows else [])
     seq = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
-    tasks = [(child, m, r, cdf, gaps, block, redistribute, construction)
+    tasks = [(child, m, r, cdf, drawn, block, redistribute, construction)
              for child, m in zip(seq.spawn(len(sizes)), sizes)]
     if jobs == 1 or len(tasks) == 1:
         parts = _run_chunks(tasks)
@@ -595,4 +638,4 @@ def sweep(
     cols = np.array(rows, dtype=float).T
     for c in cols:
         c.setflags(write=False)
-    return Sweep(name, *cols)
+    return Sweep(name, res.r_small, *cols)

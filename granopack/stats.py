@@ -344,12 +344,22 @@ class Measured:
         Distinct radii of the counted particles, largest first (length unit).
     weights : (R,) int64
         How many counted particles have each radius.
+    gap_types : (M, 2) int64 or None
+        Species (particle types) of each gap's two disks, as ``PooledStats.gap_types``.
+    phi_types, phi_radii : (K,) int64, (K,) float64, or None
+        Type and radius of each counted particle (``empirical-by-species`` maps types to radii).
+    length_unit : str or None
+        The length unit of gaps and radii (None if unknown).
     """
 
     gaps: np.ndarray
     r_small: float
     radii: np.ndarray
     weights: np.ndarray
+    gap_types: np.ndarray | None = None
+    phi_types: np.ndarray | None = None
+    phi_radii: np.ndarray | None = None
+    length_unit: str | None = None
 
 
 def _pair_types(ids, types, kp) -> np.ndarray:

@@ -339,9 +339,13 @@ def read_gaps(path) -> Measured:
     name = os.fspath(path)
     with _open(path) as h5:
         try:
-            parts = [h5["runs"][r]["pairs"]["gap"][()] for r in sorted(h5["runs"])]
-            radii = [h5["runs"][r]["particles"]["radius"][()] for r in sorted(h5["runs"])]
+            runs = [h5["runs"][r] for r in sorted(h5["runs"])]
+            parts = [run["pairs"]["gap"][()] for run in runs]
+            pair_types = [run["pairs"]["type"][()].reshape(-1, 2) for run in runs]
+            radii = [run["particles"]["radius"][()] for run in runs]
+            types = [run["particles"]["type"][()] for run in runs]
             r_small = float(h5["summary"].attrs["r_small"])
+            unit = _str(h5["summary"].attrs.get("length_unit", UNKNOWN_UNIT))
         except (KeyError, ValueError, TypeError, OSError) as exc:
             raise InputError(f"{name} is damaged: {exc}; expected the layout of docs/hdf5.md") from None
     gaps = np.concatenate(parts).astype(np.float64) if parts else np.empty(0)
@@ -349,8 +353,12 @@ def read_gaps(path) -> Measured:
         raise InputError(f"{name} holds no gap samples")
     if not (math.isfinite(r_small) and r_small > 0):
         raise InputError(f"{name} has r_small = {r_small!r}; expected a radius > 0")
-    sizes, counts = radius_distribution(np.concatenate(radii))
-    return Measured(gaps=gaps, r_small=r_small, radii=sizes, weights=counts)
+    phi_radii = np.concatenate(radii).astype(np.float64)
+    sizes, counts = radius_distribution(phi_radii)
+    return Measured(gaps=gaps, r_small=r_small, radii=sizes, weights=counts,
+                    gap_types=np.concatenate(pair_types).astype(np.int64),
+                    phi_types=np.concatenate(types).astype(np.int64), phi_radii=phi_radii,
+                    length_unit=None if unit == UNKNOWN_UNIT else unit)
 
 
 def summary_of(path) -> dict:

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from granopack.families import GAP_FAMILIES, measured_families
+from granopack.families import GAP_FAMILIES, default_families, measured_families
 from granopack.compare import (
     compare, plot_neighbours, plot_pdf, plot_variance_plane, predict_families, sweep_range,
 )
@@ -37,7 +37,8 @@ def test_model_against_itself_and_against_another_law():
 def test_predict_families_uses_the_measured_mean_and_cut():
     gaps = np.random.default_rng(3).gamma(0.8, 10.0, size=5000)
     res = predict_families(gaps, r_small=29.0, samples=4000, seed=0)
-    assert list(res) == list(measured_families()) == ["empirical", "empirical-cut", "exponential", "delta"]
+    assert list(res) == list(default_families()) == ["empirical", "empirical-cut", "exponential", "delta"]
+    assert set(measured_families()) - set(default_families()) == {"empirical-by-species"}
     assert res["exponential"].gaps.mean == pytest.approx(gaps.mean())
     assert res["delta"].gaps.mean == pytest.approx(gaps.mean())
     assert res["empirical-cut"].gaps.upper < 29.0 and res["empirical"].gaps.upper == gaps.max()

@@ -144,9 +144,9 @@ def test_gaps_far_larger_than_the_radii_are_refused_not_an_endless_cell(spec):
 
     start = time.perf_counter()
     with pytest.raises(InputError, match="the gaps are too large for the radii: a cell would need about"):
-        simulate(parse_gaps(spec).law, samples=1000, seed=0)
+        simulate(parse_gaps(spec, unit="length").law, samples=1000, seed=0)
     assert time.perf_counter() - start < 5
-    simulate(parse_gaps("delta:1000").law, samples=200, seed=0)  # 23 radii apart: still a cell
+    simulate(parse_gaps("delta:1000", unit="length").law, samples=200, seed=0)  # 23 radii apart: still a cell
 
 
 def test_a_campaign_file_nested_too_deeply_is_an_input_error(tmp_path):

@@ -11,12 +11,16 @@ import os
 import sys
 
 from ..errors import InputError
-from ..families import GAP_FAMILIES, NEGATIVE_GAPS, from_spec, sweep_families, usage
-from ..granocentric import CONSTRUCTIONS, REDISTRIBUTIONS, simulate, sweep
+from .._constants import PAPER_RADII
+from ..families import GAP_FAMILIES, GAP_UNITS, NEGATIVE_GAPS, default_families, from_spec, scale_of, sweep_families, usage
+from ..granocentric import CONSTRUCTIONS, REDISTRIBUTIONS, simulate, size_distribution, sweep
 from ._common import add_json_flag, number, numbers, print_json, print_table
 
-GAPS_HELP = ("gap law P(s), lengths in the unit of the radii; FILE.h5 is a `granopack analyze -o` file: "
-             + usage().replace("%", "%%"))
+GAPS_HELP = ("gap law P(s); its lengths in units of r_S, the smaller of the radii in use (delta:0.3 is a gap of "
+             "0.3 r_S), or with --gap-unit length in the radii's unit; FILE.h5 is a `granopack analyze -o` file "
+             "(its gaps keep their own length unit): " + usage().replace("%", "%%"))
+#: The default radii's unit, printed with every length of the paper's P(r).
+PAPER_UNIT = "mm"
 
 
 def add_parser(sub) -> None:
@@ -26,18 +30,22 @@ def add_parser(sub) -> None:
         description="Monte Carlo of the granocentric model (Puckett, Lechenault & Daniels 2011): "
         "neighbours of random radius at random gap s are placed around a central disk until the "
         "angle 2 pi is used up. Prints phi mean, variance and mean neighbour count with standard "
-        "errors, or, with --sweep, those quantities as the mean gap varies.",
+        "errors, or, with --sweep, those quantities as the mean gap varies. Gaps are given and "
+        "printed in units of r_S (the smaller radius in use) and in the length unit of the radii "
+        "(mm for the default radii 43,29 mm).",
     )
     what = p.add_mutually_exclusive_group(required=True)
     what.add_argument("--gaps", metavar="SPEC", help=GAPS_HELP)
     what.add_argument("--sweep", choices=sweep_families(),
                       help="sweep the mean gap of a P(s) family (needs --from, --to, --steps)")
-    p.add_argument("--from", dest="s_from", type=number(float, 0.0), metavar="S0", help="first mean gap of --sweep")
-    p.add_argument("--to", dest="s_to", type=number(float, 0.0), metavar="S1", help="last mean gap of --sweep")
+    p.add_argument("--from", dest="s_from", type=number(float, 0.0), metavar="S0",
+                   help="first mean gap of --sweep (in r_S, or the radii's unit with --gap-unit length)")
+    p.add_argument("--to", dest="s_to", type=number(float, 0.0), metavar="S1",
+                   help="last mean gap of --sweep (same unit as --from)")
     p.add_argument("--steps", type=number(int, 1, 10_000), metavar="K", help="number of mean gaps of --sweep")
     p.add_argument("--radii", type=numbers, default=None, metavar="R1,R2,...",
-                   help="radii of P(r) (default: with --gaps NAME:FILE.h5 the file's measured radii and their "
-                   "frequencies, as compare uses them; else 43,29, the paper's)")
+                   help="radii of P(r), in any length unit (default: with --gaps NAME:FILE.h5 the file's measured "
+                   "radii and their frequencies, as compare uses them; else 43,29 mm, the paper's)")
     p.add_argument("--weights", type=numbers, default=None, metavar="W1,W2,...",
                    help="relative number of each radius (default 1,2 with the paper's radii, the measured "
                    "frequencies with a file's, else equal)")
@@ -49,8 +57,11 @@ def add_parser(sub) -> None:
 
 
 def _model_options(p, *, samples: str) -> None:
-    """The options `model` and `compare` share: sample count, seed, the model's variants, what
-    to do with overlaps in measured gaps, worker processes."""
+    """The options `model` and `compare` share: the gap unit, sample count, seed, the model's
+    variants, what to do with overlaps in measured gaps, worker processes."""
+    p.add_argument("--gap-unit", choices=GAP_UNITS, default="rs",
+                   help="unit of the lengths in gap specs: rs = multiples of r_S, the smaller of the radii in use "
+                   "(default, as analyze reports s / r_S), length = the radii's own unit")
     p.add_argument("--samples", type=number(int, 1, 10**8), default=10_000, help=samples)
     p.add_argument("--seed", type=number(int, 0), default=0, help="random seed (default 0)")
     p.add_argument("--redistribute", choices=REDISTRIBUTIONS, default="paper",
@@ -64,11 +75,19 @@ def _model_options(p, *, samples: str) -> None:
     p.add_argument("--jobs", type=number(int, 1, 256), default=1, help="worker processes (default 1)")
 
 
-def parse_gaps(spec: str, negative: str = "error"):
-    """The gap law (and a file's measurement) of a ``--gaps`` spec (see :func:`granopack.families.from_spec`)."""
+def parse_gaps(spec: str, negative: str = "error", *, unit: str = "rs", radii=None):
+    """The gap law (and a file's measurement) of a ``--gaps`` spec (see :func:`granopack.families.from_spec`);
+    numbers in `unit`, r_S the smallest of `radii` (default the paper's)."""
     from ..store import read_gaps  # the model stage never reads files; the CLI hands it the reader
 
-    return from_spec(spec, load=read_gaps, negative=negative)
+    return from_spec(spec, load=read_gaps, negative=negative, unit=unit, rs=None if radii is None else min(radii))
+
+
+def _length_unit(radii, measured) -> str:
+    """The unit of the lengths printed: the file's, the paper's mm, or that of --radii."""
+    if measured is not None:
+        return measured.length_unit or "(unknown unit)"
+    return PAPER_UNIT if radii is None else "(unit of --radii)"
 
 
 def run(args: argparse.Namespace) -> int:
@@ -76,7 +95,7 @@ def run(args: argparse.Namespace) -> int:
                   construction=args.construction, jobs=args.jobs)
     radii, weights = args.radii, args.weights
     if weights is not None and radii is None:
-        raise InputError("--weights needs --radii (the default radii 43,29 come with weights 1,2)")
+        raise InputError("--weights needs --radii (the default radii 43,29 mm come with weights 1,2)")
     if args.sweep is None:
         for flag in ("s_from", "s_to", "steps"):
             if getattr(args, flag) is not None:
@@ -89,23 +108,32 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _single(args, radii, weights, common) -> int:
-    spec = parse_gaps(args.gaps, args.negative_gaps)
+    if radii is not None:
+        radii, weights = size_distribution(radii, weights)  # checked before r_S is taken from them
+    spec = parse_gaps(args.gaps, args.negative_gaps, unit=args.gap_unit, radii=radii)
     gaps = spec.law
+    unit = _length_unit(radii, spec.measured)
     if radii is None and spec.measured is not None:  # the file's own P(r), as compare uses it
         radii, weights = spec.measured.radii, spec.measured.weights
     res = simulate(gaps, radii, weights, **common)
-    out = {**res.summary(), "gaps": repr(gaps), "redistribute": res.redistribute,
-           "construction": res.construction, "radii": res.radii.tolist(), "weights": res.weights.tolist()}
+    st = res.summary()
+    out = {**st, "gaps": repr(gaps), "gap_unit": args.gap_unit, "length_unit": unit,
+           "redistribute": res.redistribute, "construction": res.construction, "radii": res.radii.tolist(),
+           "weights": res.weights.tolist()}
     if args.plot:
         from ..compare import plot_pdf
 
-        out["plots"] = [plot_pdf(None, {gaps.label: res}, os.path.join(args.plot, "model_pdf.png"),
-                                 title=repr(gaps))]
+        title = f"granocentric model, {spec.spec.label}: s̄ = {st['s_mean_rs']:.3g} r_S = {st['s_mean']:.3g} {unit}"
+        out["plots"] = [plot_pdf(None, {gaps.label: res}, os.path.join(args.plot, "model_pdf.png"), title=title)]
     if args.json:
         print_json(out)
     else:
         print_table([
-            ("gaps", out["gaps"]), ("samples", res.samples), ("s_mean", res.gaps.mean),
+            ("gaps", args.gaps if spec.spec.numbers is None else
+             f"{args.gaps} (lengths in {'r_S' if args.gap_unit == 'rs' else unit})"),
+            ("samples", res.samples),
+            ("r_S", f"{res.r_small:.6g} {unit}"),
+            ("s_mean", f"{st['s_mean_rs']:.6g} r_S = {st['s_mean']:.6g} {unit}"),
             ("phi_mean", f"{res.phi_mean:.6f} ± {res.phi_mean_se:.2g}"),
             ("phi_var", f"{res.phi_var:.6g} ± {res.phi_var_se:.2g}"),
             ("n_mean", f"{res.n_mean:.4f} ± {res.n_mean_se:.2g}"),
@@ -118,23 +146,32 @@ def _sweep(args, radii, weights, common) -> int:
 
     if args.s_to < args.s_from:
         raise InputError(f"--to {args.s_to} is below --from {args.s_from}; expected S0 <= S1")
-    s = np.linspace(args.s_from, args.s_to, args.steps)
+    if radii is not None:
+        radii, weights = size_distribution(radii, weights)
+    scale = scale_of(args.gap_unit, min(PAPER_RADII) if radii is None else min(radii))
+    unit = _length_unit(radii, None)
+    s = np.linspace(args.s_from, args.s_to, args.steps) * scale
     sw = sweep(args.sweep, s, radii, weights, **common)
-    out = sw.to_dict()
+    out = {**sw.to_dict(), "gap_unit": args.gap_unit, "length_unit": unit}
     if args.plot:
         from ..compare import plot_neighbours, plot_variance_plane
 
         label = GAP_FAMILIES[args.sweep].label
+        title = (f"{label} sweep: s̄ = {sw.s_mean[0] / sw.r_small:.3g} to {sw.s_mean[-1] / sw.r_small:.3g} r_S "
+                 f"(r_S = {sw.r_small:g} {unit})")
         out["plots"] = [
-            plot_variance_plane(os.path.join(args.plot, f"sweep_{args.sweep}_variance.png"), curves={label: sw}),
-            plot_neighbours(os.path.join(args.plot, f"sweep_{args.sweep}_neighbours.png"), curves={label: sw}),
+            plot_variance_plane(os.path.join(args.plot, f"sweep_{args.sweep}_variance.png"), curves={label: sw},
+                                title=title),
+            plot_neighbours(os.path.join(args.plot, f"sweep_{args.sweep}_neighbours.png"), curves={label: sw},
+                            title=title),
         ]
     if args.json:
         print_json(out)
         return 0
-    print(f"{'s_mean':>10} {'phi_mean':>10} {'phi_var':>11} {'n_mean':>8}")
-    for row in zip(sw.s_mean, sw.phi_mean, sw.phi_var, sw.n_mean):
-        print(f"{row[0]:10.5g} {row[1]:10.6f} {row[2]:11.5g} {row[3]:8.4f}")
+    print(f"{'s_mean/r_S':>10} {'s_mean/' + unit:>{max(10, len(unit) + 7)}} {'phi_mean':>10} {'phi_var':>11} "
+          f"{'n_mean':>8}")
+    for row in zip(sw.s_mean / sw.r_small, sw.s_mean, sw.phi_mean, sw.phi_var, sw.n_mean):
+        print(f"{row[0]:10.5g} {row[1]:{max(10, len(unit) + 7)}.5g} {row[2]:10.6f} {row[3]:11.5g} {row[4]:8.4f}")
     for path in out.get("plots", []):
         print(f"plot {path}")
     return 0
@@ -145,15 +182,23 @@ def _sweep(args, radii, weights, common) -> int:
 def _add_compare(sub) -> None:
     p = sub.add_parser(
         "compare",
-        help="measured P(phi) of an analysis file against the granocentric model's four P(s)",
+        help="measured P(phi) of an analysis file against the granocentric model's P(s) families",
         description="For each run of a `granopack analyze -o` file, run the granocentric model with "
-        "the paper's four gap laws (the run's measured gaps P^exp, those below r_S P^exp,cut, an "
-        "exponential and a delta law with the measured mean gap) and the run's measured P(r); print "
-        "the differences in phi mean and variance, the KS statistic and the Wasserstein distance.",
+        "gap laws built from the run (by default the paper's four: the run's measured gaps P^exp, those "
+        "below r_S P^exp,cut, an exponential and a delta law with the measured mean gap) and the run's "
+        "measured P(r); print the differences in phi mean and variance, the KS statistic and the "
+        "Wasserstein distance. Mean gaps are printed in r_S and in the file's length unit.",
     )
     p.add_argument("results", metavar="RESULTS.h5", help="analysis file written by granopack analyze -o")
+    p.add_argument("--gaps", metavar="SPEC", action="append", default=None,
+                   help="a gap law to compare with (repeatable; default "
+                   f"{', '.join(default_families())}): a family name built from each run's gaps ("
+                   "empirical-by-species: drawn by the species pair of centre and neighbour), NAME:NUMBERS in "
+                   "r_S of the run's radii (or --gap-unit length), or NAME:FILE.h5[:cut|:by-species] (another "
+                   "file's gaps for every run)")
     p.add_argument("--radii", type=numbers, default=None, metavar="R1,R2,...",
-                   help="P(r) of the model (default: the measured radii of each run and their frequencies)")
+                   help="P(r) of the model, in the file's length unit (default: the measured radii of each run "
+                   "and their frequencies)")
     p.add_argument("--weights", type=numbers, default=None, metavar="W1,W2,...",
                    help="relative number of each of --radii (default equal)")
     _model_options(p, samples="Monte Carlo cells per family and run (default 10000)")
@@ -164,23 +209,27 @@ def _add_compare(sub) -> None:
 
 def run_compare(args: argparse.Namespace) -> int:
     from ..compare import compare_runs
-    from ..store import read_analysis
+    from ..store import read_analysis, read_gaps
 
-    out = compare_runs(read_analysis(args.results).pooled, args.results, radii=args.radii, weights=args.weights,
-                       samples=args.samples, seed=args.seed, negative=args.negative_gaps,
-                       redistribute=args.redistribute, construction=args.construction, jobs=args.jobs,
-                       plot_dir=args.plot)
+    out = compare_runs(read_analysis(args.results).pooled, args.results, specs=args.gaps, unit=args.gap_unit,
+                       load=read_gaps, radii=args.radii, weights=args.weights, samples=args.samples,
+                       seed=args.seed, negative=args.negative_gaps, redistribute=args.redistribute,
+                       construction=args.construction, jobs=args.jobs, plot_dir=args.plot)
     if args.json:
         print_json(out)
         return 0
+    unit = out["length_unit"] or "(unknown unit)"
     for r, row in enumerate(out["runs"]):
         m = row["measured"]
         print(f"run {r}: {row['source']} ({row['n_frames']} frames, {m['n_particles']} cells): measured "
-              f"phi_mean {m['phi_mean']:.6f}, phi_var {m['phi_var']:.6g}, s_mean {m['s_mean']:.6g}")
-        print(f"  {'P(s)':<13} {'phi_mean':>9} {'d_mean':>9} {'phi_var':>10} {'d_var':>10} {'KS':>7} {'W1':>9}")
-        for key, v in row["models"].items():
-            print(f"  {GAP_FAMILIES[key].label:<13} {v['phi_mean']:9.6f} {v['d_phi_mean']:+9.5f} {v['phi_var']:10.5g} "
-                  f"{v['d_phi_var']:+10.3g} {v['ks']:7.4f} {v['wasserstein']:9.3g}")
+              f"phi_mean {m['phi_mean']:.6f}, phi_var {m['phi_var']:.6g}, s_mean {m['s_mean_rs']:.4g} r_S = "
+              f"{m['s_mean']:.6g} {unit} (r_S = {m['r_small']:.6g} {unit})")
+        width = max(13, *(len(v["label"]) for v in row["models"].values()))
+        print(f"  {'P(s)':<{width}} {'s_mean/r_S':>10} {'phi_mean':>9} {'d_mean':>9} {'phi_var':>10} {'d_var':>10} "
+              f"{'KS':>7} {'W1':>9}")
+        for v in row["models"].values():
+            print(f"  {v['label']:<{width}} {v['s_mean_rs']:10.4g} {v['phi_mean']:9.6f} {v['d_phi_mean']:+9.5f} "
+                  f"{v['phi_var']:10.5g} {v['d_phi_var']:+10.3g} {v['ks']:7.4f} {v['wasserstein']:9.3g}")
         if "plot" in row:
             print(f"  plot {row['plot']}")
     for path in out.get("plots", []):
