@@ -95,3 +95,42 @@ def test_the_registry_alone_makes_a_campaign_accept_a_new_family(tmp_path):
     refused = subprocess.run([sys.executable, "-m", "granopack", "campaign", "c.toml", "--dry-run"],
                              cwd=tmp_path, capture_output=True, text=True, timeout=120)
     assert refused.returncode == 2 and "model.gaps[0] 'touching' is not a valid option" in refused.stderr
+
+
+SPECIES_DRIVER = """
+import sys
+from granopack.families import Delta, GapFamily, register
+
+# a family that needs the species of each gap: every gap is the smallest measured gap between two
+# disks of the smallest radius
+register(GapFamily(
+    "small-small-min", "P^SS(s)", "every gap the smallest small-small gap",
+    from_measured=lambda m, r_small: Delta(m.samples[(m.pair_radii == m.pair_radii.min()).all(axis=1)].min()),
+    by_species=True, default=False))
+
+from granopack.cli import main
+
+sys.exit(main(sys.argv[1:]))
+"""
+
+
+def test_a_family_declared_by_species_is_handed_the_pair_radii(tmp_path):
+    # a triangular lattice with centres 1 apart, r = 0.5 (type 1) and r = 0.3 (type 2): every
+    # small-small gap is 1 - 0.6 = 0.4, by geometry
+    from factories import dump_frame, hexagonal_lattice, write_text
+    from granopack.cli import main
+
+    pos, _, box = hexagonal_lattice(6, 6, radius=0.5)
+    small = __import__("numpy").arange(36) % 3 == 0
+    rad = __import__("numpy").where(small, 0.3, 0.5)
+    dump = write_text(tmp_path / "hex.dump", dump_frame(pos, rad, box.lo, box.hi, types=1 + small))
+    assert main(["analyze", str(dump), "-o", str(tmp_path / "hex.h5")]) == 0
+    driver = tmp_path / "driver.py"
+    driver.write_text(SPECIES_DRIVER, encoding="utf-8")
+    for argv in (["model", "--gaps", "small-small-min:hex.h5"], ["compare", "hex.h5", "--gaps", "small-small-min"]):
+        out = subprocess.run([sys.executable, str(driver), *argv, "--samples", "200", "--json"], cwd=tmp_path,
+                             capture_output=True, text=True, timeout=300)
+        assert out.returncode == 0, out.stderr
+        res = json.loads(out.stdout)
+        res = res["runs"][0]["models"]["small-small-min"] if argv[0] == "compare" else res
+        assert res["s_mean"] == pytest.approx(0.4, abs=1e-9) and res["s_mean_rs"] == pytest.approx(0.4 / 0.3)
