@@ -1,23 +1,40 @@
-"""Figures and the campaign report: σ²(φ̄) with its linear fit, P(φ), P(s), the model families.
+"""Figures and the campaign report: σ²(φ̄) with its linear fit, P(φ), P(s), the model families,
+and what the paper says about the same kind of system.
 
 All figures are PNG, drawn with matplotlib's Agg canvas (no display needed).
+
+Like with like. The paper's φ(σ² = 0) = 0.842 ± 0.002 is the fit of its *driven* air-table
+experiments (constant pressure CP and constant volume CV); its Lubachevsky–Stillinger (LS)
+packings get statements of their own (Fig. 4c,d at φ̄ = 0.742; the loose packings, φ̄ < 0.6).
+Each point's protocol (the ``/point`` attribute ``protocol``; points without one were grown by
+LS inflation, as every engine does today) picks, in :data:`PAPER_SYSTEMS`, which of the
+paper's statements its results are set beside. A driven protocol (a later engine) records
+``protocol = "driven"`` and is compared with the experiment.
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 
 from . import _figures
-from ._constants import PAPER_INTERCEPT
+from ._constants import (PAPER_DENSE_PHI, PAPER_FIG4_PHI_MEAN, PAPER_INTERCEPT, PAPER_LOOSE_PHI,
+                         PAPER_LOOSE_VAR_PEAK)
 from .errors import InputError
-from .families import GAP_FAMILIES
+from .families import GAP_FAMILIES, pair_radii, parse_spec
 
-#: Report figure files, written into the campaign folder.
+#: Report figure files, written into the campaign folder (the Fig. 4 pair: see `FIG4_FIGURES`).
 FIGURES = ("variance_plane.png", "model_plane.png", "p_phi.png", "p_s.png", "gap_moments.png")
+#: The paper's Fig. 4 for the campaign's setting nearest φ̄ = 0.742: P^sim(φ) against P^g(φ), P^sim(s).
+FIG4_FIGURES = ("fig4_p_phi.png", "fig4_p_s.png")
 REPORT_NAME = "report.md"
+#: The protocol of points that record none: Lubachevsky–Stillinger growth (both engines).
+DEFAULT_PROTOCOL = "ls"
+#: Gaps below this (in r_S) count as contacts, s ≈ 0, for the Fig. 4d statement.
+CONTACT_RS = 0.01
 
 
 @dataclass(frozen=True)
@@ -111,9 +128,12 @@ def campaign_report(folder) -> dict:
     Reads ``<folder>/campaign.h5``. Returns the summary (the ``granopack report --json``
     object): ``points``, ``intercept``, ``intercept_err``, ``slope``, ``slope_err``,
     ``failed``, ``figures``, ``report``, ``by_mu`` (the same fit for each friction with at
-    least three points) and ``runs`` (per point ``phi_target``, ``mu``,
-    ``seed``, ``phi_mean``, ``phi_var``, ``s_mean_rs``, ``s_std_rs``, ``n_mean``, ``key``,
-    ``replica``, and the model's ``phi_mean``/``phi_var`` per gap family).
+    least three points), ``runs`` (per point ``phi_target``, ``mu``, ``seed``, ``protocol``,
+    ``phi_mean``, ``phi_var``, ``s_mean_rs``, ``s_std_rs``, ``n_mean``, ``key``, ``replica``,
+    and the model's ``phi_mean``/``phi_var``/``n_mean``/``s_mean_rs`` per gap spec),
+    ``protocols`` (those of the points), ``paper`` (per protocol: the paper's system,
+    whether its 0.842 ± 0.002 is a reference for this fit, and its statements set beside
+    these results, :func:`paper_statements`) and ``fig4`` (:func:`fig4_section`).
     """
     from .compare import plot_variance_plane
     from .store import read_campaign
@@ -127,24 +147,26 @@ def campaign_report(folder) -> dict:
         pooled = p.analysis.pooled
         runs.append({
             "key": p.key, "phi_target": float(p.meta["phi_target"]), "mu": float(p.meta["mu"]),
-            "seed": int(p.meta["seed"]), "replica": int(p.meta["replica"]),
+            "seed": int(p.meta["seed"]), "replica": int(p.meta["replica"]), "protocol": protocol_of(p),
             "phi_global": float(p.meta["phi_global"]), "max_overlap_rs": float(p.meta["max_overlap_rs"]),
             "phi_mean": pooled.phi_mean, "phi_var": pooled.phi_var, "s_mean_rs": pooled.s_mean_rs,
             "s_std_rs": pooled.s_std_rs, "n_mean": pooled.n_mean, "n_particles": pooled.n_particles,
             "model": {f: {"phi_mean": float(m["phi_mean"]), "phi_var": float(m["phi_var"]),
-                          "n_mean": float(m["n_mean"])} for f, m in p.models.items()},
+                          "n_mean": float(m["n_mean"]), "s_mean_rs": float(m["gap_mean"]) / pooled.r_small}
+                      for f, m in p.models.items()},
         })
     x = np.array([r["phi_mean"] for r in runs])
     y = np.array([r["phi_var"] for r in runs])
     fit = fit_variance_line(x, y) if len(runs) >= 2 and np.ptp(x) > 0 else None
-    figures = [_variance_figure(runs, fit, folder / FIGURES[0])]
-    families = sorted({f for r in runs for f in r["model"]})
+    protocols = sorted({r["protocol"] for r in runs})
+    figures = [_variance_figure(runs, fit, folder / FIGURES[0], protocols)]
+    families = list(dict.fromkeys(f for r in runs for f in r["model"]))
     figures.append(plot_variance_plane(
         folder / FIGURES[1], measured=(x, y),
         points={_family_label(f): (np.array([r["model"][f]["phi_mean"] for r in runs if f in r["model"]]),
                                    np.array([r["model"][f]["phi_var"] for r in runs if f in r["model"]]))
                 for f in families},
-        title="granocentric model, four P(s) families"))
+        title=f"granocentric model, {len(families)} P(s) families, against the measured points"))
     order = np.argsort(x)
     median = points[order[len(order) // 2]]
     pooled = median.analysis.pooled
@@ -156,6 +178,8 @@ def campaign_report(folder) -> dict:
     figures.append(plot_p_s({f"φ̄ = {p.analysis.pooled.phi_mean:.3f} ({_describe(p)})": p.analysis.pooled
                              for p in (lo, hi)}, folder / FIGURES[3], bins=bins.get("gap_bins", 50)))
     figures.append(_gap_figure(runs, folder / FIGURES[4]))
+    fig4 = fig4_section(points, folder, phi_bins=bins.get("phi_bins", 50), gap_bins=bins.get("gap_bins", 50))
+    figures += fig4["figures"]
     by_mu = {}
     for mu in sorted({r["mu"] for r in runs}):
         sel = [r for r in runs if r["mu"] == mu]
@@ -164,15 +188,31 @@ def campaign_report(folder) -> dict:
             f = fit_variance_line(xs, [r["phi_var"] for r in sel])
             by_mu[f"{mu:g}"] = {"points": f.points, "intercept": f.intercept, "intercept_err": f.intercept_err,
                                 "slope": f.slope, "slope_err": f.slope_err}
+    paper = {}
+    for proto in protocols:
+        sel = [(r, p) for r, p in zip(runs, points) if r["protocol"] == proto]
+        sub_x = np.array([r["phi_mean"] for r, _ in sel])
+        sub_fit = (fit if len(protocols) == 1 else
+                   fit_variance_line(sub_x, [r["phi_var"] for r, _ in sel]) if len(sel) >= 2 and np.ptp(sub_x) > 0
+                   else None)
+        paper[proto] = paper_statements(proto, [r for r, _ in sel], [p for _, p in sel], sub_fit,
+                                        fig4 if proto == fig4.get("protocol") else None)
     summary = {
         "campaign": str(attrs.get("campaign_name", "")), "points": len(runs), "failed": len(failures),
         "planned": int(attrs.get("n_points", len(runs))),
         "intercept": fit.intercept if fit else None, "intercept_err": fit.intercept_err if fit else None,
         "slope": fit.slope if fit else None, "slope_err": fit.slope_err if fit else None, "by_mu": by_mu,
+        "protocols": protocols, "paper": paper, "fig4": {k: v for k, v in fig4.items() if k != "figures"},
         "figures": [str(f) for f in figures], "report": str(folder / REPORT_NAME), "runs": runs,
     }
-    _write_markdown(folder / REPORT_NAME, summary, fit, families)
+    _write_markdown(folder / REPORT_NAME, summary, fit, families, fig4)
     return summary
+
+
+def protocol_of(point) -> str:
+    """The protocol a point's packing was made with (``/point`` attribute ``protocol``, default
+    :data:`DEFAULT_PROTOCOL`, LS growth); a key of :data:`PAPER_SYSTEMS`."""
+    return str(point.meta.get("protocol", DEFAULT_PROTOCOL))
 
 
 def _describe(point) -> str:
@@ -181,12 +221,264 @@ def _describe(point) -> str:
 
 
 def _family_label(family: str) -> str:
-    """The paper's symbol, with the campaign's name of the family."""
-    known = GAP_FAMILIES.get(family)
-    return f"{known.label} {family}" if known else family
+    """The paper's symbol, with the campaign's spelling of the gap spec."""
+    try:
+        return f"{parse_spec(family, own=True, files=False).label} ({family})"
+    except InputError:  # a family this installation does not declare (a file from elsewhere)
+        return family
 
 
-def _variance_figure(runs, fit: LineFit | None, path) -> str:
+# ------------------------------------------------------------------------------ the paper's Fig. 4
+
+def _settings(points) -> list[list]:
+    """The points grouped by setting (Φ target, μ, protocol): replicas together, plan order."""
+    groups: dict = {}
+    for p in points:
+        groups.setdefault((float(p.meta["phi_target"]), float(p.meta["mu"]), protocol_of(p)), []).append(p)
+    return list(groups.values())
+
+
+def _pooled_phi(points) -> np.ndarray:
+    return np.concatenate([p.analysis.pooled.phi for p in points])
+
+
+def _pooled_gaps_rs(points) -> tuple[np.ndarray, dict]:
+    """s / r_S of every gap of `points` (each point's own r_S) and the masks of the species pairs
+    (``large–large``, ``large–small``, ``small–small``; none if particle types do not name the radii)."""
+    gaps, pairs = [], []
+    for p in points:
+        pooled = p.analysis.pooled
+        gaps.append(pooled.gaps / pooled.r_small)
+        try:
+            pr = pair_radii(pooled.gap_types, pooled.phi_types, pooled.phi_radii)
+        except InputError:
+            pr = None
+        pairs.append(None if pr is None else (pr > 0.5 * (pooled.phi_radii.min() + pooled.phi_radii.max())))
+    s = np.concatenate(gaps)
+    if any(pr is None for pr in pairs) or not np.concatenate(pairs).any():
+        return s, {}
+    large = np.concatenate(pairs)
+    n_large = large.sum(axis=1)
+    return s, {"large–large": n_large == 2, "large–small": n_large == 1, "small–small": n_large == 0}
+
+
+def fig4_section(points, folder, *, phi_bins: int = 50, gap_bins: int = 50) -> dict:
+    """The paper's Fig. 4 for this campaign: P^sim(φ) against the model's P^g(φ) (Fig. 4a–c)
+    and P^sim(s) by species pair (Fig. 4d), for the setting whose φ̄ is nearest 0.742.
+
+    A setting is the points of one Φ target, μ and protocol (its replicas pooled); a campaign
+    of a single setting uses all its points, whatever its φ̄.
+
+    Returns
+    -------
+    dict
+        ``phi_target``, ``mu``, ``protocol``, ``points`` (keys), ``phi_mean``, ``phi_var``,
+        ``n_cells`` of the pooled measurement; ``models``: per gap spec ``phi_mean``,
+        ``phi_var``, ``d_phi_mean`` (model − measured), ``var_ratio`` (model / measured),
+        ``ks``, ``low_tail`` (the model's fraction below the measured 10th percentile of φ,
+        0.10 for the measurement itself); ``s_peak_rs`` (centre of the highest bin of
+        P^sim(s / r_S)), ``contact_fraction`` (gaps s < ``CONTACT_RS`` r_S, negative ones
+        included); ``figures`` (the two PNGs).
+    """
+    from .compare import compare, plot_pdf
+
+    settings = _settings(points)
+    chosen = min(settings, key=lambda g: abs(float(np.mean([p.analysis.pooled.phi_mean for p in g]))
+                                             - PAPER_FIG4_PHI_MEAN))
+    phi = _pooled_phi(chosen)
+    low = float(np.quantile(phi, 0.10))
+    families = list(dict.fromkeys(f for p in chosen for f in p.models))
+    models = {}
+    for f in families:
+        model_phi = np.concatenate([p.models[f]["phi"] for p in chosen if f in p.models])
+        c = compare(phi, model_phi)
+        models[f] = {"phi_mean": c.phi_mean_model, "phi_var": c.phi_var_model, "d_phi_mean": c.d_phi_mean,
+                     "var_ratio": c.phi_var_model / c.phi_var_measured, "ks": c.ks,
+                     "low_tail": float(np.mean(model_phi < low))}
+    s, parts = _pooled_gaps_rs(chosen)
+    head = chosen[0].meta
+    where = (f"Φ = {float(head['phi_target']):g}, μ = {float(head['mu']):g}, {len(chosen)} packing(s), "
+             f"{phi.size} cells: φ̄ = {phi.mean():.4f}")
+    folder = Path(folder)
+    fig_phi = plot_pdf(phi, {_family_label(f): np.concatenate([p.models[f]["phi"] for p in chosen if f in p.models])
+                             for f in families}, folder / FIG4_FIGURES[0], bins=phi_bins,
+                       title=f"as the paper's Fig. 4c: P^sim(φ) and P^g(φ)\n{where}")
+    fig_s, peak = _fig4_gap_figure(s, parts, folder / FIG4_FIGURES[1], gap_bins,
+                                   title=f"as the paper's Fig. 4d: P^sim(s)\n{where}")
+    return {"phi_target": float(head["phi_target"]), "mu": float(head["mu"]), "protocol": protocol_of(chosen[0]),
+            "points": [p.key for p in chosen], "phi_mean": float(phi.mean()), "phi_var": float(phi.var()),
+            "n_cells": int(phi.size), "models": models, "s_peak_rs": peak,
+            "contact_fraction": float(np.mean(s < CONTACT_RS)), "figures": [fig_phi, fig_s]}
+
+
+def _fig4_gap_figure(s, parts: dict, path, bins: int, *, title: str) -> tuple[str, float]:
+    """P(s / r_S) on a log scale (empty bins left out), with its species-pair parts; returns the
+    path and the centre of the highest bin."""
+    top = max(float(np.quantile(s, 0.999)), 1.0)
+    edges = np.linspace(min(float(s.min()), 0.0), top, bins + 1)
+    width = np.diff(edges)
+    centres = 0.5 * (edges[1:] + edges[:-1])
+    counts, _ = np.histogram(s, bins=edges)
+    density = counts / (s.size * width)
+    fig, ax = _figures.figure()
+    keep = counts > 0
+    ax.plot(centres[keep], density[keep], "k-", lw=1.4, label=f"all pairs ({s.size} gaps)")
+    for style, (name, mask) in zip(("--", "-.", ":"), parts.items()):
+        c, _ = np.histogram(s[mask], bins=edges)
+        ax.plot(centres[c > 0], (c / (s.size * width))[c > 0], style, lw=1, label=f"{name} (part of P)")
+    ax.set_yscale("log")
+    ax.set_xlabel("edge-to-edge gap s / r_S (1)")
+    ax.set_ylabel("P(s / r_S) (probability density)")
+    ax.set_title(title, fontsize=9)
+    ax.legend(frameon=False, fontsize=8)
+    return _figures.save(fig, path), float(centres[np.argmax(counts)])
+
+
+# ------------------------------------------------------------------------------ the paper's statements
+
+@dataclass(frozen=True)
+class PaperSystem:
+    """The system of the paper a protocol's packings are compared with.
+
+    Attributes
+    ----------
+    name : str
+        E.g. ``"Lubachevsky–Stillinger simulation"``.
+    description : str
+        What the paper did, one sentence for the report.
+    intercept_reference : bool
+        Whether the paper's φ(σ² = 0) = 0.842 ± 0.002 is a reference for these packings' fit.
+    statements : callable
+        ``statements(runs, points, fit, fig4) -> list of dict`` (:func:`paper_statements`).
+    """
+
+    name: str
+    description: str
+    intercept_reference: bool
+    statements: Callable[..., list]
+
+
+def _statement(source: str, paper: str, here: str, agrees, **values) -> dict:
+    return {"source": source, "paper": paper, "here": here, "agrees": agrees, "values": values}
+
+
+def _ls_statements(runs, points, fit, fig4) -> list[dict]:
+    out = []
+    if fig4 is not None:
+        near = abs(fig4["phi_mean"] - PAPER_FIG4_PHI_MEAN) <= 0.01
+        at = (f"at φ̄ = {fig4['phi_mean']:.4f}" + ("" if near else
+              f" (the paper's is {PAPER_FIG4_PHI_MEAN}: not the same packing density, compare with care)"))
+        emp = fig4["models"].get("empirical")
+        if emp is not None:
+            out.append(_statement(
+                "Fig. 4c", f"YADE LS packing, 10^4 disks, μ = 0.5, φ̄ = {PAPER_FIG4_PHI_MEAN}: the model with "
+                "P^sim(s) agrees quantitatively with P^sim(φ) in peak and shape",
+                f"{at}: P^exp model φ̄ {emp['d_phi_mean']:+.4f} from the measured, σ² × {emp['var_ratio']:.3f}, "
+                f"KS = {emp['ks']:.3f}", None, d_phi_mean=emp["d_phi_mean"], var_ratio=emp["var_ratio"],
+                ks=emp["ks"]))
+        out.append(_statement(
+            "Fig. 4d", "the peak of P^sim(s) is at s = 0 (slowly damped growth leaves most contacts at s = 0)",
+            f"{at}: the highest bin of P(s / r_S) is centred at {fig4['s_peak_rs']:.3g} r_S; "
+            f"{100 * fig4['contact_fraction']:.1f} % of the gaps are below {CONTACT_RS} r_S",
+            bool(fig4["s_peak_rs"] < 0.05), s_peak_rs=fig4["s_peak_rs"], contact_fraction=fig4["contact_fraction"]))
+    loose = [r for r in runs if r["phi_mean"] < PAPER_LOOSE_PHI]
+    if len(loose) >= 3:
+        peak = max(loose, key=lambda r: r["phi_var"])
+        emp = [r["model"]["empirical"] for r in loose if "empirical" in r["model"]]
+        ratio = [m["phi_var"] / r["phi_var"] for m, r in zip(emp, loose)]
+        d_mean = [m["phi_mean"] - r["phi_mean"] for m, r in zip(emp, loose)]
+        interior = min(r["phi_mean"] for r in loose) < peak["phi_mean"] < max(r["phi_mean"] for r in loose)
+        here = (f"{len(loose)} points below φ̄ = {PAPER_LOOSE_PHI}: the largest σ² ({peak['phi_var']:.3g}) is at "
+                f"φ̄ = {peak['phi_mean']:.3f}" + ("" if interior else " (at an end of the range: no maximum inside it)"))
+        if ratio:
+            here += (f"; P^exp model σ² / measured from {min(ratio):.3f} to {max(ratio):.3f}, φ̄ off by "
+                     f"{min(d_mean):+.4f} to {max(d_mean):+.4f}")
+        out.append(_statement(
+            "Fig. 5 text", f"loose LS packings (φ̄ < {PAPER_LOOSE_PHI}): σ²(φ̄) rises through a maximum near "
+            f"φ̄ ≈ {PAPER_LOOSE_VAR_PEAK}; the model underestimates σ² while φ̄ agrees",
+            here, bool(interior and ratio and max(ratio) < 1), phi_at_max_var=peak["phi_mean"],
+            var_ratio_min=min(ratio, default=None), var_ratio_max=max(ratio, default=None)))
+    dense = [p for p in points if p.analysis.pooled.phi_mean >= PAPER_DENSE_PHI and "empirical" in p.models]
+    if dense:
+        tails = []
+        for p in dense:
+            phi = p.analysis.pooled.phi
+            tails.append(float(np.mean(p.models["empirical"]["phi"] < np.quantile(phi, 0.10))))
+        out.append(_statement(
+            "Fig. 4 text", f"denser packings (φ̄ ≳ {PAPER_DENSE_PHI}): the model is systematically high on the "
+            "low-φ side of P(φ)",
+            f"{len(dense)} points with φ̄ >= {PAPER_DENSE_PHI}: the P^exp model puts {min(tails):.3f} to "
+            f"{max(tails):.3f} of its cells below the measured 10th percentile of φ (0.10 if it matched)",
+            bool(min(tails) > 0.10), low_tail_min=min(tails), low_tail_max=max(tails)))
+    if fit is not None:
+        out.append(_statement(
+            "Fig. 2b", f"the φ(σ² = 0) = {PAPER_INTERCEPT[0]} ± {PAPER_INTERCEPT[1]} of the paper is the fit of its "
+            "driven experiments: the paper fits no line to its LS packings",
+            f"this campaign's LS fit gives φ(σ² = 0) = {fit.intercept:.4f} ± {fit.intercept_err:.4f}; it has no "
+            "counterpart in the paper", None, intercept=fit.intercept, intercept_err=fit.intercept_err))
+    return out
+
+
+def _driven_statements(runs, points, fit, fig4) -> list[dict]:
+    out = []
+    if fit is not None:
+        diff = fit.intercept - PAPER_INTERCEPT[0]
+        sigma = math.hypot(fit.intercept_err, PAPER_INTERCEPT[1])
+        out.append(_statement(
+            "Fig. 2b", f"driven air-table experiments (CP and CV, three μ): σ²(φ̄) falls on one line with "
+            f"φ(σ² = 0) = {PAPER_INTERCEPT[0]} ± {PAPER_INTERCEPT[1]}",
+            f"φ(σ² = 0) = {fit.intercept:.4f} ± {fit.intercept_err:.4f}: {diff:+.4f} from the paper "
+            f"({abs(diff) / sigma:.1f} combined standard errors)" if sigma > 0 else
+            f"φ(σ² = 0) = {fit.intercept:.4f}", bool(sigma > 0 and abs(diff) <= 2 * sigma),
+            intercept=fit.intercept, intercept_err=fit.intercept_err, difference=diff))
+    errors = {}
+    for r in runs:
+        for f, m in r["model"].items():
+            errors.setdefault(f, []).append(abs(m["phi_var"] - r["phi_var"]))
+    if errors:
+        best = min(errors, key=lambda f: float(np.mean(errors[f])))
+        out.append(_statement(
+            "Fig. 5a", "of the four P(s), the full P^exp(s) reproduces the measured σ²(φ̄) best",
+            f"the smallest mean |σ²_model − σ²| over {len(runs)} points is that of {best} "
+            f"({float(np.mean(errors[best])):.3g})", best == "empirical", best=best))
+    return out
+
+
+#: Protocol (``/point`` attribute ``protocol``) -> the paper's system its packings are set beside.
+PAPER_SYSTEMS: dict[str, PaperSystem] = {
+    "ls": PaperSystem(
+        "Lubachevsky–Stillinger simulation",
+        "the paper's LS packings: YADE, 10^4 disks of its bidispersity, μ = 0.5, grown to φ̄ = 0.742 (Fig. 4c,d), "
+        "and loose packings below φ̄ = 0.6 (text of Fig. 5)", False, _ls_statements),
+    "driven": PaperSystem(
+        "driven air-table experiment",
+        "the paper's experiments: about 40 bidisperse disks in the inner 20 % of a bumper-driven air table, "
+        "constant pressure (CP) and constant volume (CV), three frictions; σ²(φ̄) of all runs on one line",
+        True, _driven_statements),
+}
+
+
+def paper_statements(protocol: str, runs, points, fit: LineFit | None, fig4: dict | None) -> dict:
+    """What the paper says about packings of `protocol`, set beside these results.
+
+    Returns
+    -------
+    dict
+        ``system``, ``description``, ``intercept_reference`` (the paper's 0.842 is a reference
+        for `fit`) and ``statements``: per statement ``source`` (the paper's figure), ``paper``,
+        ``here``, ``agrees`` (True/False where the statement is a yes-or-no one, else None) and
+        ``values``. A protocol the paper has no counterpart of gets no statements.
+    """
+    system = PAPER_SYSTEMS.get(protocol)
+    if system is None:
+        return {"system": None, "description": f"the paper has no packings made by the protocol {protocol!r}",
+                "intercept_reference": False, "statements": []}
+    return {"system": system.name, "description": system.description,
+            "intercept_reference": system.intercept_reference,
+            "statements": system.statements(runs, points, fit, fig4)}
+
+
+def _variance_figure(runs, fit: LineFit | None, path, protocols) -> str:
     fig, ax = _figures.figure()
     for marker, mu in zip("os^Dv<>", sorted({r["mu"] for r in runs})):
         sel = [r for r in runs if r["mu"] == mu]
@@ -197,8 +489,10 @@ def _variance_figure(runs, fit: LineFit | None, path) -> str:
         ax.plot(xs, fit.slope * xs + fit.offset, "k-", lw=1,
                 label=f"fit: φ(σ² = 0) = {fit.intercept:.3f} ± {fit.intercept_err:.3f}")
         ax.axhline(0, color="0.6", lw=0.6)
-    ax.set_xlabel("φ̄")
-    ax.set_ylabel("σ²")
+    ax.set_xlabel("mean local area fraction φ̄ (1)")
+    ax.set_ylabel("variance σ² of φ (1)")
+    names = ", ".join(PAPER_SYSTEMS[p].name if p in PAPER_SYSTEMS else p for p in protocols)
+    ax.set_title(f"σ²(φ̄) of this campaign's packings ({names})", fontsize=9)
     ax.legend(frameon=False, fontsize=8)
     return _figures.save(fig, path)
 
@@ -216,23 +510,51 @@ def _gap_figure(runs, path) -> str:
     return _figures.save(fig, path)
 
 
-def _write_markdown(path: Path, summary: dict, fit: LineFit | None, families: list[str]) -> None:
+def _write_markdown(path: Path, summary: dict, fit: LineFit | None, families: list[str], fig4: dict) -> None:
     lines = [f"# Campaign {summary['campaign']}", ""]
     lines.append(f"{summary['points']} of {summary['planned']} points finished, {summary['failed']} failed.")
     lines.append("")
+    reference = any(summary["paper"][p]["intercept_reference"] for p in summary["protocols"])
     if fit is not None:
         lines += [
             "## σ²(φ̄) and its linear fit", "",
             f"σ² = {fit.slope:.4g} (± {fit.slope_err:.2g}) · φ̄ + {fit.offset:.4g} (± {fit.offset_err:.2g});",
-            f"φ(σ² = 0) = **{fit.intercept:.4f} ± {fit.intercept_err:.4f}** "
-            f"(Puckett, Lechenault & Daniels 2011: {PAPER_INTERCEPT[0]} ± {PAPER_INTERCEPT[1]}).", "",
+            f"φ(σ² = 0) = **{fit.intercept:.4f} ± {fit.intercept_err:.4f}**.", "",
         ]
+        if reference:
+            lines += [f"The paper's driven experiments give {PAPER_INTERCEPT[0]} ± {PAPER_INTERCEPT[1]} "
+                      "(see below).", ""]
+        else:
+            lines += [f"Not comparable with the paper's φ(σ² = 0) = {PAPER_INTERCEPT[0]} ± {PAPER_INTERCEPT[1]}: "
+                      "that is the fit of its driven air-table experiments (constant pressure and constant volume), "
+                      "a different system; the paper fits no line to its Lubachevsky–Stillinger packings.", ""]
     if summary["by_mu"]:
         lines += ["Fitted for each friction alone:", "", "| μ | points | φ(σ² = 0) | slope |", "|---|---|---|---|"]
         lines += [f"| {mu} | {f['points']} | {f['intercept']:.4f} ± {f['intercept_err']:.4f} | "
                   f"{f['slope']:.4g} ± {f['slope_err']:.2g} |" for mu, f in summary["by_mu"].items()]
         lines.append("")
-    lines += [f"![{name}]({name})" for name in FIGURES] + [""]
+    for proto in summary["protocols"]:
+        part = summary["paper"][proto]
+        lines += [f"## The paper's {part['system'] or 'statements'}: like with like", "", part["description"] + ".", ""]
+        if part["statements"]:
+            lines += ["| paper | its statement | this campaign | agrees |", "|---|---|---|---|"]
+            for st in part["statements"]:
+                verdict = {True: "yes", False: "no", None: "–"}[st["agrees"]]
+                lines.append(f"| {st['source']} | {st['paper']} | {st['here']} | {verdict} |")
+            lines.append("")
+    lines += [
+        "## As the paper's Fig. 4", "",
+        f"Setting Φ = {fig4['phi_target']:g}, μ = {fig4['mu']:g} ({len(fig4['points'])} packing(s), "
+        f"{fig4['n_cells']} cells): φ̄ = {fig4['phi_mean']:.4f}, σ² = {fig4['phi_var']:.3e}; of this campaign's "
+        f"settings the one nearest the paper's φ̄ = {PAPER_FIG4_PHI_MEAN}.", "",
+        "| P(s) | φ̄ model − measured | σ² model / measured | KS | model cells below the measured 10th percentile |",
+        "|---|---|---|---|---|",
+    ]
+    lines += [f"| {_family_label(f)} | {m['d_phi_mean']:+.4f} | {m['var_ratio']:.3f} | {m['ks']:.3f} | "
+              f"{m['low_tail']:.3f} |" for f, m in fig4["models"].items()]
+    lines += ["", f"P^sim(s / r_S) peaks at {fig4['s_peak_rs']:.3g}; {100 * fig4['contact_fraction']:.1f} % of the "
+              f"gaps are below {CONTACT_RS} r_S.", ""]
+    lines += [f"![{name}]({name})" for name in FIGURES + FIG4_FIGURES] + [""]
     head = ["Φ target", "μ", "seed", "φ̄", "σ²", "s̄/r_S", "std(s)/r_S"] + [f"σ² model, {f}" for f in families]
     lines += ["## Points", "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in summary["runs"]:

@@ -15,7 +15,11 @@ def add_parser(sub) -> None:
         "phi_mean, markers by mu, least-squares line and its phi-intercept at sigma^2 = 0), "
         "model_plane.png (the granocentric predictions of each P(s) family), p_phi.png (P, P_L, P_S "
         "of the median point), p_s.png (P(s) at the lowest and highest phi_mean), gap_moments.png "
-        "(mean and std of s / r_S against phi_mean) and report.md.",
+        "(mean and std of s / r_S against phi_mean), fig4_p_phi.png and fig4_p_s.png (as the paper's "
+        "Fig. 4: measured P(phi) against the model's, and P(s) by species pair, for the setting "
+        "nearest phi_mean = 0.742) and report.md. Results are set beside the paper's statements about "
+        "the same kind of system: LS packings beside its LS simulation, driven ones beside its "
+        "experiment (whose phi(sigma^2 = 0) = 0.842 is not a reference for LS packings).",
     )
     p.add_argument("folder", metavar="DIR", help="the campaign folder (holding campaign.h5)")
     add_json_flag(p)
@@ -33,10 +37,18 @@ def run(args: argparse.Namespace) -> int:
     if summary["intercept"] is None:
         print("fewer than two distinct phi_mean: no line fitted")
     else:
+        reference = any(summary["paper"][p]["intercept_reference"] for p in summary["protocols"])
+        paper = (f"(paper, driven air-table experiments: {PAPER_INTERCEPT[0]} +- {PAPER_INTERCEPT[1]})" if reference
+                 else f"(no counterpart in the paper: its {PAPER_INTERCEPT[0]} is from driven experiments)")
         print(f"sigma^2 = {summary['slope']:.4g} phi_mean + c;  phi(sigma^2 = 0) = "
-              f"{summary['intercept']:.4f} +- {summary['intercept_err']:.4f}   (paper: {PAPER_INTERCEPT[0]} +- {PAPER_INTERCEPT[1]})")
+              f"{summary['intercept']:.4f} +- {summary['intercept_err']:.4f}   {paper}")
         for mu, fit in summary["by_mu"].items():
             print(f"  mu = {mu} alone ({fit['points']} points): phi(sigma^2 = 0) = "
                   f"{fit['intercept']:.4f} +- {fit['intercept_err']:.4f}")
+    for proto in summary["protocols"]:
+        part = summary["paper"][proto]
+        for st in part["statements"]:
+            verdict = {True: "agrees", False: "differs", None: "see report"}[st["agrees"]]
+            print(f"paper {st['source']} ({part['system']}): {st['here']} [{verdict}]")
     print(f"report: {summary['report']}")
     return 0
