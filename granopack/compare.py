@@ -278,6 +278,9 @@ def plot_pdf(measured_phi, models: Mapping[str, object], path, *, bins: int = 60
     -------
     str
         The path written.
+
+    With a measurement, the y axis stops at 1.5 × its highest density, so that a spiky
+    prediction (a δ law) cannot flatten it; such curves say "off scale" in the legend.
     """
     arrays = {k: _phi_array(f"model {k!r} phi", v) for k, v in models.items()}
     meas = None if measured_phi is None else _phi_array("measured phi", measured_phi)
@@ -285,17 +288,23 @@ def plot_pdf(measured_phi, models: Mapping[str, object], path, *, bins: int = 60
     edges = np.histogram_bin_edges(pooled, bins=bins)
     centres = 0.5 * (edges[1:] + edges[:-1])
     fig, ax = _figures.figure()
+    top = None
     if meas is not None:
         dens, _ = np.histogram(meas, bins=edges, density=True)
         ax.plot(centres, dens, "k--", label=f"measured (N={meas.size})")
+        top = 1.5 * float(dens.max())
     for marker, (label, a) in zip("os^Dv<>", arrays.items()):
         dens, _ = np.histogram(a, bins=edges, density=True)
-        ax.plot(centres, dens, marker, ms=3.5, mfc="none", ls="", label=_figures.tex(label))
+        off = top is not None and float(dens.max()) > top
+        ax.plot(centres, dens, marker, ms=3.5, mfc="none", ls="",
+                label=_figures.tex(label) + (f" (off scale, up to {dens.max():.3g})" if off else ""))
+    if top is not None:
+        ax.set_ylim(0.0, top)
     ax.set_xlabel("local area fraction φ (1)")
     ax.set_ylabel("P(φ) (probability density)")
     if title:
         ax.set_title(title, fontsize=9)
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=7, loc="upper left")
     return _figures.save(fig, path)
 
 

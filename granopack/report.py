@@ -276,8 +276,9 @@ def fig4_section(points, folder, *, phi_bins: int = 50, gap_bins: int = 50) -> d
         ``n_cells`` of the pooled measurement; ``models``: per gap spec ``phi_mean``,
         ``phi_var``, ``d_phi_mean`` (model − measured), ``var_ratio`` (model / measured),
         ``ks``, ``low_tail`` (the model's fraction below the measured 10th percentile of φ,
-        0.10 for the measurement itself); ``s_peak_rs`` (centre of the highest bin of
-        P^sim(s / r_S)), ``contact_fraction`` (gaps s < ``CONTACT_RS`` r_S, negative ones
+        0.10 for the measurement itself); ``s_peak_rs`` and ``s_peak_bin_rs`` (centre and edges
+        of the highest bin of P^sim(s / r_S), ``gap_bins`` bins up to max(1, the 99.9th
+        percentile)), ``peak_at_zero`` (that bin holds s = 0), ``contact_fraction`` (gaps s < ``CONTACT_RS`` r_S, negative ones
         included); ``figures`` (the two PNGs).
     """
     from .compare import compare, plot_pdf
@@ -302,18 +303,19 @@ def fig4_section(points, folder, *, phi_bins: int = 50, gap_bins: int = 50) -> d
     folder = Path(folder)
     fig_phi = plot_pdf(phi, {_family_label(f): np.concatenate([p.models[f]["phi"] for p in chosen if f in p.models])
                              for f in families}, folder / FIG4_FIGURES[0], bins=phi_bins,
-                       title=f"as the paper's Fig. 4c: P^sim(φ) and P^g(φ)\n{where}")
-    fig_s, peak = _fig4_gap_figure(s, parts, folder / FIG4_FIGURES[1], gap_bins,
-                                   title=f"as the paper's Fig. 4d: P^sim(s)\n{where}")
+                       title=f"as the paper's Fig. 4c: measured $P^{{sim}}(φ)$ and the model's $P^{{g}}(φ)$\n{where}")
+    fig_s, (peak_lo, peak_hi) = _fig4_gap_figure(s, parts, folder / FIG4_FIGURES[1], gap_bins,
+                                   title=f"as the paper's Fig. 4d: $P^{{sim}}(s)$ by species pair\n{where}")
     return {"phi_target": float(head["phi_target"]), "mu": float(head["mu"]), "protocol": protocol_of(chosen[0]),
             "points": [p.key for p in chosen], "phi_mean": float(phi.mean()), "phi_var": float(phi.var()),
-            "n_cells": int(phi.size), "models": models, "s_peak_rs": peak,
+            "n_cells": int(phi.size), "models": models, "s_peak_rs": 0.5 * (peak_lo + peak_hi),
+            "s_peak_bin_rs": [peak_lo, peak_hi], "peak_at_zero": bool(peak_lo <= 0.0 < peak_hi),
             "contact_fraction": float(np.mean(s < CONTACT_RS)), "figures": [fig_phi, fig_s]}
 
 
-def _fig4_gap_figure(s, parts: dict, path, bins: int, *, title: str) -> tuple[str, float]:
+def _fig4_gap_figure(s, parts: dict, path, bins: int, *, title: str) -> tuple[str, tuple[float, float]]:
     """P(s / r_S) on a log scale (empty bins left out), with its species-pair parts; returns the
-    path and the centre of the highest bin."""
+    path and the edges of the highest bin (s / r_S)."""
     top = max(float(np.quantile(s, 0.999)), 1.0)
     edges = np.linspace(min(float(s.min()), 0.0), top, bins + 1)
     width = np.diff(edges)
@@ -331,7 +333,8 @@ def _fig4_gap_figure(s, parts: dict, path, bins: int, *, title: str) -> tuple[st
     ax.set_ylabel("P(s / r_S) (probability density)")
     ax.set_title(title, fontsize=9)
     ax.legend(frameon=False, fontsize=8)
-    return _figures.save(fig, path), float(centres[np.argmax(counts)])
+    k = int(np.argmax(counts))
+    return _figures.save(fig, path), (float(edges[k]), float(edges[k + 1]))
 
 
 # ------------------------------------------------------------------------------ the paper's statements
@@ -378,25 +381,32 @@ def _ls_statements(runs, points, fit, fig4) -> list[dict]:
                 ks=emp["ks"]))
         out.append(_statement(
             "Fig. 4d", "the peak of P^sim(s) is at s = 0 (slowly damped growth leaves most contacts at s = 0)",
-            f"{at}: the highest bin of P(s / r_S) is centred at {fig4['s_peak_rs']:.3g} r_S; "
+            f"{at}: the highest bin of P(s / r_S) is [{fig4['s_peak_bin_rs'][0]:.3g}, {fig4['s_peak_bin_rs'][1]:.3g}) "
+            f"r_S{', the one holding s = 0' if fig4['peak_at_zero'] else ''}; "
             f"{100 * fig4['contact_fraction']:.1f} % of the gaps are below {CONTACT_RS} r_S",
-            bool(fig4["s_peak_rs"] < 0.05), s_peak_rs=fig4["s_peak_rs"], contact_fraction=fig4["contact_fraction"]))
+            fig4["peak_at_zero"], s_peak_rs=fig4["s_peak_rs"], contact_fraction=fig4["contact_fraction"]))
     loose = [r for r in runs if r["phi_mean"] < PAPER_LOOSE_PHI]
-    if len(loose) >= 3:
-        peak = max(loose, key=lambda r: r["phi_var"])
-        emp = [r["model"]["empirical"] for r in loose if "empirical" in r["model"]]
-        ratio = [m["phi_var"] / r["phi_var"] for m, r in zip(emp, loose)]
-        d_mean = [m["phi_mean"] - r["phi_mean"] for m, r in zip(emp, loose)]
-        interior = min(r["phi_mean"] for r in loose) < peak["phi_mean"] < max(r["phi_mean"] for r in loose)
-        here = (f"{len(loose)} points below φ̄ = {PAPER_LOOSE_PHI}: the largest σ² ({peak['phi_var']:.3g}) is at "
-                f"φ̄ = {peak['phi_mean']:.3f}" + ("" if interior else " (at an end of the range: no maximum inside it)"))
+    groups: dict = {}
+    for r in loose:  # replicas averaged: a maximum is a setting's, not one packing's noise
+        groups.setdefault((r["phi_target"], r["mu"]), []).append(r)
+    means = sorted((float(np.mean([r["phi_mean"] for r in g])), float(np.mean([r["phi_var"] for r in g])))
+                   for g in groups.values())
+    if len(means) >= 3:
+        k = max(range(len(means)), key=lambda i: means[i][1])
+        emp = [(r["model"]["empirical"], r) for r in loose if "empirical" in r["model"]]
+        ratio = [m["phi_var"] / r["phi_var"] for m, r in emp]
+        d_mean = [m["phi_mean"] - r["phi_mean"] for m, r in emp]
+        interior = 0 < k < len(means) - 1
+        here = (f"{len(means)} settings ({len(loose)} points) below φ̄ = {PAPER_LOOSE_PHI}, replicas averaged: the "
+                f"largest σ² ({means[k][1]:.3g}) is at φ̄ = {means[k][0]:.3f}"
+                + ("" if interior else " (an end of the range: no maximum inside it)"))
         if ratio:
             here += (f"; P^exp model σ² / measured from {min(ratio):.3f} to {max(ratio):.3f}, φ̄ off by "
                      f"{min(d_mean):+.4f} to {max(d_mean):+.4f}")
         out.append(_statement(
             "Fig. 5 text", f"loose LS packings (φ̄ < {PAPER_LOOSE_PHI}): σ²(φ̄) rises through a maximum near "
             f"φ̄ ≈ {PAPER_LOOSE_VAR_PEAK}; the model underestimates σ² while φ̄ agrees",
-            here, bool(interior and ratio and max(ratio) < 1), phi_at_max_var=peak["phi_mean"],
+            here, bool(interior and ratio and max(ratio) < 1), phi_at_max_var=means[k][0],
             var_ratio_min=min(ratio, default=None), var_ratio_max=max(ratio, default=None)))
     dense = [p for p in points if p.analysis.pooled.phi_mean >= PAPER_DENSE_PHI and "empirical" in p.models]
     if dense:
@@ -552,8 +562,8 @@ def _write_markdown(path: Path, summary: dict, fit: LineFit | None, families: li
     ]
     lines += [f"| {_family_label(f)} | {m['d_phi_mean']:+.4f} | {m['var_ratio']:.3f} | {m['ks']:.3f} | "
               f"{m['low_tail']:.3f} |" for f, m in fig4["models"].items()]
-    lines += ["", f"P^sim(s / r_S) peaks at {fig4['s_peak_rs']:.3g}; {100 * fig4['contact_fraction']:.1f} % of the "
-              f"gaps are below {CONTACT_RS} r_S.", ""]
+    lines += ["", f"The highest bin of P^sim(s / r_S) is [{fig4['s_peak_bin_rs'][0]:.3g}, {fig4['s_peak_bin_rs'][1]:.3g}); "
+              f"{100 * fig4['contact_fraction']:.1f} % of the gaps are below {CONTACT_RS} r_S.", ""]
     lines += [f"![{name}]({name})" for name in FIGURES + FIG4_FIGURES] + [""]
     head = ["Φ target", "μ", "seed", "φ̄", "σ²", "s̄/r_S", "std(s)/r_S"] + [f"σ² model, {f}" for f in families]
     lines += ["## Points", "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]

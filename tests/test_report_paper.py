@@ -84,6 +84,12 @@ def test_fig4_section_is_the_setting_nearest_the_papers_phi(tmp_path, capsys):
     assert fig4["phi_mean"] == pytest.approx(phi.mean(), rel=1e-12) and fig4["n_cells"] == phi.size
     s = np.concatenate([p.analysis.pooled.gaps / p.analysis.pooled.r_small for p in nearest])
     assert fig4["contact_fraction"] == pytest.approx(np.mean(s < 0.01), abs=1e-15)
+    lo, hi = fig4["s_peak_bin_rs"]
+    in_peak = np.sum((s >= lo) & (s < hi))
+    width = hi - lo
+    for k in range(1, 5):  # no other bin of that width holds more gaps
+        assert in_peak >= np.sum((s >= lo + k * width) & (s < hi + k * width))
+    assert fig4["peak_at_zero"] == (lo <= 0 < hi)
     for family, m in fig4["models"].items():
         model = np.concatenate([p.models[family]["phi"] for p in nearest])
         assert m["ks"] == pytest.approx(sps.ks_2samp(model, phi).statistic, abs=1e-12)
@@ -108,9 +114,12 @@ def test_loose_and_dense_statements_from_the_stored_points(tmp_path):
     rep = campaign_report(folder)
     st = {s["source"]: s for s in rep["paper"]["ls"]["statements"]}
     loose = [r for r in rep["runs"] if r["phi_mean"] < 0.6]
-    assert len(loose) == 3
+    assert len(loose) == 3  # one point per setting: the settings' means are the points
     peak = max(loose, key=lambda r: r["phi_var"])
     assert st["Fig. 5 text"]["values"]["phi_at_max_var"] == pytest.approx(peak["phi_mean"])
+    lowest, highest = min(r["phi_mean"] for r in loose), max(r["phi_mean"] for r in loose)
+    inside = lowest < peak["phi_mean"] < highest
+    assert ("no maximum inside it" in st["Fig. 5 text"]["here"]) == (not inside)
     ratios = [r["model"]["empirical"]["phi_var"] / r["phi_var"] for r in loose]
     assert st["Fig. 5 text"]["values"]["var_ratio_max"] == pytest.approx(max(ratios))
     _, points, _ = read_campaign(folder / "campaign.h5")
