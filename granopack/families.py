@@ -690,7 +690,10 @@ def parse_spec(text: str, key: str = "--gaps", *, own: bool = False, files: bool
         elif numbers is not None or fam.from_measured is None:
             raise InputError(f"{key} {text!r}: expected {forms}", key=key)
     if spec is None:
-        if not files or fam.from_measured is None:
+        if not files and fam.from_measured is not None:
+            raise InputError(f"{key} {text!r}: expected {forms}; no file here: {fam.name} is built from each run's "
+                             f"own gaps", key=key)
+        if fam.from_measured is None:
             raise InputError(f"{key} {text!r}: expected {forms}", key=key)
         spec = Spec(text, fam, file=rest, key=key)
     return spec
