@@ -23,7 +23,6 @@ To add one: declare a :class:`GapFamily` with :func:`register` at the bottom of 
 from __future__ import annotations
 
 import math
-import numbers
 import os
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Callable

@@ -24,7 +24,7 @@ from . import _figures
 from ._constants import (PAPER_DENSE_PHI, PAPER_FIG4_PHI_MEAN, PAPER_INTERCEPT, PAPER_LOOSE_PHI,
                          PAPER_LOOSE_VAR_PEAK)
 from .errors import InputError
-from .families import GAP_FAMILIES, pair_radii, parse_spec
+from .families import pair_radii, parse_spec
 
 #: Report figure files, written into the campaign folder (the Fig. 4 pair: see `FIG4_FIGURES`).
 FIGURES = ("variance_plane.png", "model_plane.png", "p_phi.png", "p_s.png", "gap_moments.png")
