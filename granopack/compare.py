@@ -24,7 +24,8 @@ from scipy import stats
 
 from . import _figures
 from .errors import InputError
-from .families import GAP_FAMILIES, Empirical, default_families, pair_radii, parse_spec, predict_laws, sweep_families
+from .families import (GAP_FAMILIES, Empirical, default_families, needs_species, pair_radii, parse_spec, predict_laws,
+                       sweep_families)
 from .granocentric import ModelResult, Sweep, simulate, size_distribution, sweep
 from .stats import radius_distribution
 
@@ -196,7 +197,7 @@ def compare_runs(pooled, source: str, *, specs=None, unit: str = "rs", load=None
         raise InputError("--weights needs --radii")
     parsed = [parse_spec(s, "--gaps", own=True, files=load is not None)
               for s in (default_families() if specs is None else specs)]
-    by_species = any(p.own and p.family.by_species for p in parsed)
+    by_species = needs_species(parsed)
     labels = {p.text: p.label for p in parsed}
     runs, per_family = [], {}
     measured_points = ([], [], [])

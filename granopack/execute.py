@@ -168,7 +168,7 @@ def run_point(campaign: Campaign, point: Point, *, ranks: int = 1) -> Outcome:
 def _run_claimed(campaign: Campaign, point: Point, folder: Path, ranks: int) -> Outcome:
     from . import runners
     from .compare import predict_families
-    from .families import Empirical, parse_spec
+    from .families import Empirical, needs_species
     from .store import write_point
 
     start = time.perf_counter()
@@ -181,9 +181,8 @@ def _run_claimed(campaign: Campaign, point: Point, folder: Path, ranks: int) -> 
                              template_dir=campaign.template_dir)
         pooled = result.stats()
         model = campaign.model
-        by_species = any(parse_spec(g, own=True, files=False).family.by_species for g in model["gaps"])
         models = predict_families(
-            Empirical.from_stats(pooled, negative="clip", by_species=by_species), pooled.r_small,
+            Empirical.from_stats(pooled, negative="clip", by_species=needs_species(model["gaps"])), pooled.r_small,
             radii=point.params.radii, weights=point.params.weights, specs=model["gaps"],
             unit=model.get("gap_unit", "rs"), samples=model["samples"], seed=point.params.seed,
             redistribute=model["redistribute"], construction=model["construction"],

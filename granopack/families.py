@@ -39,7 +39,7 @@ if TYPE_CHECKING:  # the model never reads files: `load` is handed in, this is i
 
 __all__ = ["Contact", "Delta", "Empirical", "EmpiricalBySpecies", "Exponential", "GAP_FAMILIES", "GAP_UNITS", "GapFamily",
            "GapSpec", "NEGATIVE_GAPS", "PairTable", "Spec", "check_specs", "default_families", "family", "from_spec",
-           "measured_families", "measured_gaps", "pair_radii", "parse_spec", "predict_laws", "register", "scale_of",
+           "measured_families", "measured_gaps", "needs_species", "pair_radii", "parse_spec", "predict_laws", "register", "scale_of",
            "sweep_families", "usage"]
 
 
@@ -696,6 +696,13 @@ def parse_spec(text: str, key: str = "--gaps", *, own: bool = False, files: bool
             raise InputError(f"{key} {text!r}: expected {forms}", key=key)
         spec = Spec(text, fam, file=rest, key=key)
     return spec
+
+
+def needs_species(specs) -> bool:
+    """Whether one of `specs` (texts or `Spec`) is a bare `by_species` family: the run's gaps must
+    then carry the radii of their two disks (``Empirical(..., pairs=...)``)."""
+    parsed = (s if isinstance(s, Spec) else parse_spec(s, own=True) for s in specs)
+    return any(p.own and p.family.by_species for p in parsed)
 
 
 def measured_gaps(measured, spec: Spec, *, negative: str = "error") -> Empirical:

@@ -329,7 +329,9 @@ def read_gaps(path) -> Measured:
         unit of the data (``/summary`` attribute ``length_unit``); ``r_small``: r_S, the
         smallest radius of all particles analysed; ``radii``, ``weights``: the measured P(r),
         the distinct radii of the counted particles (largest first, same unit) and how many
-        have each, as ``compare`` uses it.
+        have each, as ``compare`` uses it; ``gap_types``, ``phi_types``, ``phi_radii``: the
+        types of each gap's two disks and the type and radius of each counted particle (gaps by
+        species); ``length_unit``.
 
     Raises
     ------
