@@ -16,6 +16,7 @@ import math
 import os
 import re
 import tomllib
+from functools import partial
 from pathlib import Path
 from typing import Any, Callable
 
@@ -26,6 +27,7 @@ from .errors import InputError
 from .families import measured_families
 from .granocentric import CONSTRUCTIONS, REDISTRIBUTIONS
 from .scheduling import LOCAL, BatchSettings, executor_kinds
+from .stats import Region, parse_region
 
 NAME = re.compile(r"[A-Za-z0-9_-]{1,64}")
 MAX_POINTS = 10_000
@@ -98,6 +100,246 @@ class Campaign:
         return out
 
 
+#: The default of a key that must be given.
+REQUIRED = object()
+
+
+@dataclasses.dataclass(frozen=True)
+class Key:
+    """One key of a campaign table: how the validator reads it and what docs/campaign.md says.
+
+    A new key of ``[campaign]``, ``[engine]``, ``[analysis]``, ``[model]`` or the local
+    ``[executor]`` is one `Key` in its table below (`CAMPAIGN_KEYS` ...); an engine parameter
+    is a field of `GrowthParameters`, a batch setting a field of `BatchSettings`. `schema`
+    reads all three, so the documentation follows by regeneration.
+
+    Attributes
+    ----------
+    name : str
+        The key in its table.
+    help : str
+        Its meaning, one line, with its unit.
+    check : callable or None
+        ``check(value, "table.name") -> value`` for a value that is given (mostly a
+        `granopack._checks` function with its bounds, as a `functools.partial`, from which
+        the documented type and range are derived); None: taken as given, and the table's own
+        code checks it.
+    default
+        The value when the key is absent; None: unset (left out of the point key);
+        `REQUIRED`: the key must be given.
+    type, range : str
+        How the documentation says the type and the accepted values, when `check` does not.
+    default_text : str
+        How the documentation says the default when it is not the value itself.
+    """
+
+    name: str
+    help: str
+    check: Callable[[Any, str], Any] | None
+    default: Any = REQUIRED
+    type: str = ""
+    range: str = ""
+    default_text: str = ""
+
+
+def _name(value: Any, key: str) -> str:
+    name = _checks.string(value, key)
+    if not NAME.fullmatch(name):
+        raise InputError(f"{key} must match [A-Za-z0-9_-]{{1,64}}, got {name!r}", key=key)
+    return name
+
+
+def _path_text(value: Any, key: str) -> str:
+    text = _checks.string(value, key)
+    if "\x00" in text:
+        raise InputError(f"{key} must be a path without NUL characters", key=key)
+    return text
+
+
+def _gaps(value: Any, key: str) -> list:
+    families = measured_families()
+    if not isinstance(value, list) or not all(isinstance(g, str) for g in value) or len(set(value)) != len(value):
+        raise InputError(f"{key} must be a list of distinct names from {', '.join(families)}, got {value!r}", key=key)
+    return [_checks.choice(g, f"{key}[{i}]", families) for i, g in enumerate(value)]
+
+
+def _region(value: Any, key: str) -> str | dict:
+    """``"inner=F"`` (`granopack.stats.parse_region`) or a table ``{lo = [x, y], hi = [x, y]}``,
+    normalised to what the point key and the stored parameters hold (`region`)."""
+    if isinstance(value, dict):
+        if set(value) != {"lo", "hi"}:
+            raise InputError(f"{key} as a table must have exactly the keys lo and hi (corners [x, y] in the "
+                             f"length unit of the radii), got {value!r}", key=key)
+        corners = {c: list(_checks.number_tuple(value[c], f"{key}.{c}", -math.inf, math.inf, max_len=2, lo_open=False))
+                   for c in ("lo", "hi")}
+        if any(len(v) != 2 for v in corners.values()):
+            raise InputError(f"{key}.lo and {key}.hi must be [x, y] pairs, got {value!r}", key=key)
+        try:
+            Region.rectangle(corners["lo"], corners["hi"])
+        except InputError as exc:
+            raise exc.at(key) from None
+        return corners
+    if not isinstance(value, str):
+        raise InputError(f"{key} must be \"inner=FRACTION\" or a table {{lo = [x, y], hi = [x, y]}}, got {value!r}",
+                         key=key)
+    try:
+        return str(parse_region(value))
+    except InputError as exc:
+        raise exc.at(key) from None
+
+
+def region(analysis: dict) -> Region | None:
+    """The analysis region of a campaign's ``analysis`` settings (None: every cell counts)."""
+    value = analysis.get("region")
+    if value is None:
+        return None
+    return Region.rectangle(value["lo"], value["hi"]) if isinstance(value, dict) else parse_region(value)
+
+
+CAMPAIGN_KEYS = (
+    Key("name", "the campaign's name: the default output folder results/NAME, the batch job's name", _name,
+        type="str", range="letters, digits, _ and -, 1 to 64"),
+    Key("seed", "the campaign seed: each point's engine seed is derived from it, the point's parameters and its "
+        "replica", partial(_checks.integer, lo=0, hi=2**63 - 1)),
+    Key("replicas", "runs of each combination of swept values, each with its own derived seed",
+        partial(_checks.integer, lo=1, hi=1000), 1),
+    Key("output", "the campaign folder, relative to the campaign file; granopack campaign -o DIR puts it elsewhere",
+        _path_text, None, type="str", range="a relative path inside the campaign file's folder (not absolute, no ..)",
+        default_text='"results/NAME"'),
+    Key("description", "free text for people; not used", partial(_checks.string), None, default_text="none"),
+)
+ENGINE_KEYS = (
+    Key("name", "the engine that grows the packings (docs/engines.md)", partial(_checks.choice, choices=ENGINES)),
+    Key("timeout", "wall-time limit of one engine run, in seconds: past it the engine is killed and the point "
+        "recorded as failed", partial(_checks.number, lo=1.0, hi=7 * 24 * 3600.0), 3600.0),
+    Key("template_dir", "engine templates searched before granopack's (docs/engines.md)", _path_text, None,
+        type="str", range="an existing folder, relative to the campaign file", default_text="granopack's templates"),
+)
+ANALYSIS_KEYS = (
+    Key("phi_bins", "bins of the report's P(φ) histogram", partial(_checks.integer, lo=5, hi=1000), 60),
+    Key("gap_bins", "bins of the report's P(s) histogram", partial(_checks.integer, lo=5, hi=1000), 60),
+    Key("region", "only particles whose whole Laguerre cell lies inside count (as analyze --region); set, it "
+        "is part of the point key", _region, None, type="str or table",
+        range='"inner=F" (the centred part of the box holding the fraction F in (0, 1] of its area), or '
+              "{lo = [x, y], hi = [x, y]} in the length unit of the radii", default_text="unset: every cell"),
+)
+MODEL_KEYS = (
+    Key("gaps", "the P(s) families the model is run with for each point (docs/model.md)", _gaps,
+        list(measured_families()), type="list of str",
+        range=f"distinct names of {', '.join(measured_families())}"),
+    Key("samples", "Monte Carlo samples of the model per family and point", partial(_checks.integer, lo=100, hi=10**8),
+        10_000),
+    Key("redistribute", "how the leftover angle is redistributed (docs/model.md)",
+        partial(_checks.choice, choices=REDISTRIBUTIONS), "paper"),
+    Key("construction", "the cell boundary's distance from the centre (docs/model.md)",
+        partial(_checks.choice, choices=CONSTRUCTIONS), "half"),
+)
+#: The keys of a local ``[executor]``; under a batch system the table is `BatchSettings`.
+EXECUTOR_KEYS = (
+    Key("kind", "where the points run: a local process pool, or a job array of a batch system (docs/cluster.md)",
+        partial(_checks.choice, choices=executor_kinds()), LOCAL),
+    Key("jobs", "local: worker processes; slurm: at most this many array tasks run at once (--array=...%N); pbs: "
+        "refused", partial(_checks.integer, lo=1, hi=1024), None, default_text="local: the number of cores; "
+        "slurm: as many as the scheduler allows"),
+)
+#: The tables of a campaign file, in the order of docs/campaign.md.
+TABLES = ("campaign", "engine", "sweep", "analysis", "model", "executor")
+
+
+@dataclasses.dataclass(frozen=True)
+class KeyDoc:
+    """One row of docs/campaign.md: a key of a campaign file as the validator takes it."""
+
+    table: str
+    key: str
+    type: str
+    range: str
+    default: str
+    meaning: str
+
+
+def schema() -> list[KeyDoc]:
+    """Every key of a campaign file, table by table (`TABLES`), read from what validates it:
+    the `Key` tables of this module, the fields of `GrowthParameters` (``[engine]``, their
+    check, default and help) and of `BatchSettings` (``[executor]`` under a batch system).
+    docs/campaign.md is generated from it (tests/test_campaign_schema.py)."""
+    rows = [_row("campaign", k) for k in CAMPAIGN_KEYS] + [_row("engine", k) for k in ENGINE_KEYS]
+    for f in dataclasses.fields(GrowthParameters):
+        if f.name in ENGINE_FIELDS:
+            default = "required (here or in every sweep)" if f.default is dataclasses.MISSING else _toml(f.default)
+            rows.append(KeyDoc("engine", f.name, *_describe(f.metadata["check"]), default, f.metadata["help"]))
+    rows.append(KeyDoc("sweep", "<engine key>", "list", f"1 to {MAX_POINTS} values, each valid as that [engine] key",
+                       "none", "the values to sweep of any engine parameter above (not name, timeout, template_dir, "
+                       "seed); the points are the product of the lists times replicas, several [[sweep]] tables "
+                       "give the union of their products; a key is set in [engine] or in a sweep, not both"))
+    rows += [_row("analysis", k) for k in ANALYSIS_KEYS] + [_row("model", k) for k in MODEL_KEYS]
+    rows += [_row("executor", k) for k in EXECUTOR_KEYS]
+    documented = {k.name for k in EXECUTOR_KEYS}
+    for f in dataclasses.fields(BatchSettings):
+        if f.name not in documented:
+            kind = str(f.type).replace(" | None", "").replace("tuple[str, ...]", "list of str").replace("Path", "str")
+            default = "unset" if f.default is None else _toml(f.default)
+            rows.append(KeyDoc("executor", f.name, kind, f.metadata["range"], default,
+                               f"batch systems only: {f.metadata['help']}"))
+    return rows
+
+
+def _row(table: str, key: Key) -> KeyDoc:
+    kind, accepted = _describe(key.check)
+    default = key.default_text or ("required" if key.default is REQUIRED else _toml(key.default))
+    return KeyDoc(table, key.name, key.type or kind, key.range or accepted, default, key.help)
+
+
+def _describe(check: Any) -> tuple[str, str]:
+    """(type, accepted values) of a `granopack._checks` check with its bounds (a partial, maybe
+    wrapped as optional); ("", "") for another function."""
+    while hasattr(check, "__wrapped__"):
+        check = check.__wrapped__
+    if not isinstance(check, partial):
+        return "", ""
+    kw = check.keywords
+    if check.func is _checks.integer:
+        lo, hi = kw.get("lo"), kw.get("hi")
+        return "int", f">= {lo}" if hi is None else f"in [{lo}, {hi}]"
+    if check.func is _checks.number:
+        return "float", _checks._interval(kw.get("lo", -math.inf), kw.get("hi", math.inf),
+                                          kw.get("lo_open", False), kw.get("hi_open", False))
+    if check.func is _checks.number_tuple:
+        each = _checks._interval(kw["lo"], kw["hi"], kw.get("lo_open", True), False)
+        return "list of float", f"1 to {kw.get('max_len', 8)} numbers, each {each}"
+    if check.func is _checks.choice:
+        return "str", "one of " + ", ".join(f'"{c}"' for c in kw["choices"])
+    if check.func is _checks.string:
+        return "str", "any text"
+    return "", ""
+
+
+def _toml(value: Any) -> str:
+    """A default as it would be written in the campaign file."""
+    if value is None:
+        return "unset"
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_toml(v) for v in value) + "]"
+    if isinstance(value, str):
+        return f'"{value}"'
+    return f"{value:g}" if isinstance(value, float) else str(value)
+
+
+def schema_markdown() -> str:
+    """`schema` as the Markdown tables of docs/campaign.md, one per table."""
+    out = []
+    for table in TABLES:
+        head = f"[[{table}]]" if table == "sweep" else f"[{table}]"
+        out += [f"### `{head}`", "", "| key | type | accepted values | default | meaning |", "|---|---|---|---|---|"]
+        for r in schema():
+            if r.table == table:
+                cells = [f"`{r.key}`", r.type, r.range, f"`{r.default}`" if r.default[:1] in '"[0123456789' else r.default,
+                         r.meaning]
+                out.append("| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |")
+        out.append("")
+    return "\n".join(out)
+
+
 def derive_seed(campaign_seed: int, engine: str, params: dict, replica: int) -> int:
     """A seed in [1, MAX_SEED] from the campaign seed, the point's parameters and its replica."""
     text = json.dumps([campaign_seed, engine, params, replica], sort_keys=True, default=list)
@@ -141,19 +383,10 @@ def load(path: str | os.PathLike, *, output: Path | None = None) -> Campaign:
 
 
 def _campaign(path: Path, doc: dict, *, check_output: bool = True) -> Campaign:
-    _keys(doc, "", {"campaign", "engine", "sweep", "analysis", "model", "executor"}, required={"campaign", "engine"})
-    top = _table(doc, "campaign")
-    _keys(top, "campaign", {"name", "seed", "replicas", "output", "description"}, required={"name", "seed"})
-    name = _checks.string(_value(top, "campaign.name"), "campaign.name")
-    if not NAME.fullmatch(name):
-        raise InputError(f"campaign.name must match [A-Za-z0-9_-]{{1,64}}, got {name!r}")
-    seed = _checks.integer(_value(top, "campaign.seed"), "campaign.seed", 0, 2**63 - 1)
-    replicas = _checks.integer(_value(top, "campaign.replicas", 1), "campaign.replicas", 1, 1000)
-    if "description" in top:
-        _checks.string(top["description"], "campaign.description")
-    output = Path(_checks.string(_value(top, "campaign.output", f"results/{name}"), "campaign.output"))
-    if "\x00" in str(output):
-        raise InputError("campaign.output must be a path without NUL characters")
+    _keys(doc, "", set(TABLES), required={"campaign", "engine"})
+    top = _read(_table(doc, "campaign"), "campaign", CAMPAIGN_KEYS)
+    name, seed, replicas = top["name"], top["seed"], top["replicas"]
+    output = Path(top["output"] if top["output"] is not None else f"results/{name}")
     if check_output and (output.is_absolute() or ".." in output.parts):
         # a campaign file names a folder next to itself, never a place elsewhere on the machine
         # (it may come from someone else); put the file where the results should go instead
@@ -162,15 +395,15 @@ def _campaign(path: Path, doc: dict, *, check_output: bool = True) -> Campaign:
     output = output if output.is_absolute() else (path.resolve().parent / output)
 
     eng = _table(doc, "engine")
-    _keys(eng, "engine", {"name", "timeout", "template_dir", *ENGINE_FIELDS}, required={"name"})
-    engine = _checks.choice(_value(eng, "engine.name"), "engine.name", ENGINES)
-    timeout = _checks.number(_value(eng, "engine.timeout", 3600.0), "engine.timeout", 1.0, 7 * 24 * 3600.0)
+    _keys(eng, "engine", {k.name for k in ENGINE_KEYS} | set(ENGINE_FIELDS), required={"name"})
+    fixed = _read({k.name: eng[k.name] for k in ENGINE_KEYS if k.name in eng}, "engine", ENGINE_KEYS)
+    engine, timeout = fixed["name"], fixed["timeout"]
     template_dir = None
-    if "template_dir" in eng:
-        template_dir = path.resolve().parent / _checks.string(eng["template_dir"], "engine.template_dir")
+    if fixed["template_dir"] is not None:
+        template_dir = path.resolve().parent / fixed["template_dir"]
         if not template_dir.is_dir():
             raise InputError(f"engine.template_dir: {template_dir} is not a folder")
-    engine_params = {k: v for k, v in eng.items() if k not in ("name", "timeout", "template_dir")}
+    engine_params = {k: v for k, v in eng.items() if k in ENGINE_FIELDS}
 
     raw = doc.get("sweep", [{}])
     tables = raw if isinstance(raw, list) else [raw]
@@ -199,37 +432,19 @@ def _campaign(path: Path, doc: dict, *, check_output: bool = True) -> Campaign:
     if total > MAX_POINTS:
         raise InputError(f"the campaign has {total} points; at most {MAX_POINTS} (split it, or sweep fewer values)")
 
-    ana = _table(doc, "analysis", default={})
-    _keys(ana, "analysis", {"phi_bins", "gap_bins"})
-    analysis = {k: _checks.integer(_value(ana, f"analysis.{k}", 60), f"analysis.{k}", 5, 1000)
-                for k in ("phi_bins", "gap_bins")}
+    # a key left unset (None) is not part of the settings, so a new optional key leaves the
+    # point keys of existing campaigns as they were
+    analysis = {k: v for k, v in _read(_table(doc, "analysis", default={}), "analysis", ANALYSIS_KEYS).items()
+                if v is not None}
+    model = _read(_table(doc, "model", default={}), "model", MODEL_KEYS)
 
-    mod = _table(doc, "model", default={})
-    _keys(mod, "model", {"gaps", "samples", "redistribute", "construction"})
-    families = measured_families()
-    gaps = mod.get("gaps", list(families))
-    if not isinstance(gaps, list) or not all(isinstance(g, str) for g in gaps) or len(set(gaps)) != len(gaps):
-        raise InputError(f"model.gaps must be a list of distinct names from {', '.join(families)}, got {gaps!r}")
-    for i, g in enumerate(gaps):
-        _checks.choice(g, f"model.gaps[{i}]", families)
-    model = {
-        "gaps": gaps,
-        "samples": _checks.integer(_value(mod, "model.samples", 10_000), "model.samples", 100, 10**8),
-        "redistribute": _checks.choice(_value(mod, "model.redistribute", "paper"), "model.redistribute",
-                                       REDISTRIBUTIONS),
-        "construction": _checks.choice(_value(mod, "model.construction", "half"), "model.construction",
-                                       CONSTRUCTIONS),
-    }
-
-    executor = dict(_table(doc, "executor", default={}))
-    kind = _checks.choice(_value(executor, "executor.kind", LOCAL), "executor.kind", executor_kinds())
-    jobs = None if "jobs" not in executor else _checks.integer(executor["jobs"], "executor.jobs", 1, 1024)
+    table = dict(_table(doc, "executor", default={}))
+    kind = _checks.choice(table.get("kind", LOCAL), "executor.kind", executor_kinds())
     if kind == LOCAL:
-        _keys(executor, "executor", {"kind", "jobs"})
-        executor = {"kind": LOCAL, "jobs": jobs}
+        executor = {"kind": LOCAL, **_read(table, "executor", EXECUTOR_KEYS)}
     else:
-        executor = {"kind": kind, "jobs": jobs,
-                    "batch": BatchSettings.from_table(executor, base_dir=path.resolve().parent, extra_keys=("jobs",))}
+        batch = BatchSettings.from_table(table, base_dir=path.resolve().parent)
+        executor = {"kind": kind, "jobs": batch.jobs, "batch": batch}
     return Campaign(path, name, seed, replicas, output, engine, engine_params, timeout, template_dir, sweep,
                     analysis, model, executor)
 
@@ -262,14 +477,12 @@ def _table(doc: dict, name: str, default: Any = None) -> dict:
     return value
 
 
-_REQUIRED = object()
-
-
-def _value(table: dict, where: str, default: Any = _REQUIRED) -> Any:
-    """``table[key]`` for the last part of the TOML path `where`, else `default` (if given)."""
-    key = where.rsplit(".", 1)[-1]
-    if key in table:
-        return table[key]
-    if default is _REQUIRED:
-        raise InputError(f"missing key {where}", key=where)
-    return default
+def _read(table: dict, where: str, keys: tuple[Key, ...]) -> dict:
+    """The values of `keys` in `table` (defaults for the absent ones), each checked; unknown
+    keys and missing required ones are errors."""
+    _keys(table, where, {k.name for k in keys}, required={k.name for k in keys if k.default is REQUIRED})
+    out = {}
+    for key in keys:
+        value = table.get(key.name, key.default)
+        out[key.name] = value if value is None or key.check is None else key.check(value, f"{where}.{key.name}")
+    return out

@@ -41,8 +41,10 @@ MAX_SEED = 899_999_000
 
 
 def _optional(check: Callable[[Any, str], Any]) -> Callable[[Any, str], Any]:
-    """`check`, with None accepted as "not set"."""
-    return lambda value, key: None if value is None else check(value, key)
+    """`check`, with None accepted as "not set" (``__wrapped__`` is `check`, for the schema)."""
+    optional = lambda value, key: None if value is None else check(value, key)  # noqa: E731
+    optional.__wrapped__ = check
+    return optional
 
 
 def _param(help: str, check: Callable[[Any, str], Any], default: Any = MISSING, *, example: Any = None,

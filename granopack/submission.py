@@ -8,10 +8,10 @@ recorded in ``<output>/jobs.json``; `queue` asks the batch system about the last
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 import sys
 import time
-from dataclasses import dataclass
 from pathlib import Path
 
 from ._files import atomic_text
@@ -19,24 +19,50 @@ from .campaign import Campaign, Point
 from .errors import InputError
 from .execute import is_done, prepare
 from .scheduling import (QUEUED_STATES, RUNNING_STATES, BatchSettings, SchedulerError, array_size,
-                         queue_state, render_batch_script, submit, task_log)
+                         batch_system, queue_state, render_batch_script, submit, task_log)
 
-__all__ = ["JOBS_FILE", "Submission", "queue", "settings_for", "silent_tasks", "submit_campaign", "tasks_with_work",
-           "write_script"]
+__all__ = ["JOBS_FILE", "Submission", "notes_for", "plan_submission", "queue", "settings_for", "silent_tasks",
+           "submit_campaign", "tasks_with_work", "write_script"]
 
 #: The record of a campaign folder's submissions: a JSON list, one object per submission.
 JOBS_FILE = "jobs.json"
 
 
-@dataclass(frozen=True)
+@dataclasses.dataclass(frozen=True)
 class Submission:
-    """One submission of a campaign: ``job_id`` None when every point was stored already."""
+    """One submission of a campaign, made or planned (`plan_submission`).
+
+    Attributes
+    ----------
+    job_id : str or None
+        The scheduler's job id; None when nothing was submitted (planned only, or every point
+        was stored already).
+    kind : str
+        The batch system.
+    tasks : list of int
+        The array tasks with work, the ones submitted; empty when every point is stored.
+    indices : list of int or None
+        The indices passed to the scheduler: None for every task of the script (a first
+        submission, or every task has work), else `tasks`.
+    points_per_task : int
+    script : Path or None
+        The batch script written into the campaign folder; None when there is nothing to submit.
+    argv : list of str
+        The submit command (as run, or as `submit_campaign` would run it); empty when there is
+        nothing to submit.
+    notes : list of str
+        One-line remarks for the user: the resources left to the scheduler's defaults, an
+        ``executor.jobs`` that does not apply.
+    """
 
     job_id: str | None
     kind: str
     tasks: list[int]
+    indices: list[int] | None
     points_per_task: int
-    script: Path
+    script: Path | None
+    argv: list[str]
+    notes: list[str]
 
 
 def settings_for(campaign: Campaign, kind: str) -> BatchSettings:
@@ -66,29 +92,55 @@ def tasks_with_work(campaign: Campaign, points: list[Point], points_per_task: in
     return sorted({p.index // points_per_task for p in points if not is_done(campaign, p)})
 
 
-def submit_campaign(campaign: Campaign, points: list[Point], kind: str) -> Submission:
-    """Write the batch script and submit the array tasks that still have work.
+def notes_for(campaign: Campaign, settings: BatchSettings) -> list[str]:
+    """What the user should know before submitting: the resources for which the scheduler's
+    defaults apply (none given), and an ``executor.jobs`` of a local executor table."""
+    notes = []
+    if settings.scheduler_defaults:
+        notes.append(f"{settings.kind}: no {', '.join(settings.scheduler_defaults)} in [executor]: the scheduler's "
+                     f"defaults apply (docs/cluster.md)")
+    local_jobs = campaign.executor.get("jobs")
+    if campaign.executor.get("batch") is None and local_jobs is not None:
+        notes.append(f"executor.jobs = {local_jobs} is the local executor's worker count; the {settings.kind} "
+                     f"array runs as many tasks at once as the scheduler allows")
+    return notes
 
-    Every task on a first submission (the script as written); on a rerun only the tasks with a
-    point lacking a result, as the batch system takes them (`BatchSystem.array_option`).
-    The submission is appended to ``jobs.json``. Nothing is submitted when every point is stored.
+
+def plan_submission(campaign: Campaign, points: list[Point], kind: str) -> Submission:
+    """What `submit_campaign` would submit, with the batch script written (none when every
+    point is stored): every task on a first submission (the script as written), else only the
+    tasks with a point lacking a result, as the batch system takes them
+    (`BatchSystem.array_option`, with ``executor.jobs`` as the limit of running tasks)."""
+    settings = settings_for(campaign, kind)
+    per_task = settings.points_per_task
+    notes = notes_for(campaign, settings)
+    tasks = tasks_with_work(campaign, points, per_task)
+    if not tasks:
+        return Submission(None, kind, [], None, per_task, None, [], notes)
+    script = write_script(campaign, points, kind)
+    indices = None if len(tasks) == array_size(len(points), per_task) else tasks
+    argv = batch_system(kind).submit_argv(script, indices=indices, max_running=settings.jobs)
+    return Submission(None, kind, tasks, indices, per_task, script, argv, notes)
+
+
+def submit_campaign(campaign: Campaign, points: list[Point], kind: str) -> Submission:
+    """Write the batch script and submit the array tasks that still have work
+    (`plan_submission`); the submission is appended to ``jobs.json``. Nothing is submitted
+    when every point is stored.
 
     Raises
     ------
     SchedulerError
         The batch system is missing or refused the script.
     """
-    script = write_script(campaign, points, kind)
-    per_task = settings_for(campaign, kind).points_per_task
-    tasks = tasks_with_work(campaign, points, per_task)
-    if not tasks:
-        return Submission(None, kind, tasks, per_task, script)
-    every = len(tasks) == array_size(len(points), per_task)
-    job = submit(script, kind, indices=None if every else tasks)
-    record = {"job_id": job, "kind": kind, "tasks": tasks, "points_per_task": per_task,
+    plan = plan_submission(campaign, points, kind)
+    if not plan.tasks:
+        return plan
+    job = submit(plan.script, kind, indices=plan.indices, max_running=settings_for(campaign, kind).jobs)
+    record = {"job_id": job, "kind": kind, "tasks": plan.tasks, "points_per_task": plan.points_per_task,
               "submitted": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
     atomic_text(campaign.output / JOBS_FILE, json.dumps(_history(campaign.output) + [record], indent=1) + "\n")
-    return Submission(job, kind, tasks, per_task, script)
+    return dataclasses.replace(plan, job_id=job)
 
 
 def _history(folder: Path) -> list[dict]:

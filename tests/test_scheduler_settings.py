@@ -105,8 +105,33 @@ def test_unknown_and_missing_keys():
         BatchSettings.from_table({"kind": "pbs", "queue": "short"})
     with pytest.raises(InputError, match=r"executor\.kind: missing"):
         BatchSettings.from_table({"partition": "x"})
-    # keys the campaign handles itself may be let through
-    assert BatchSettings.from_table({"kind": "slurm", "jobs": 2}, extra_keys=("jobs",)).kind == "slurm"
+
+
+def test_jobs_limits_running_tasks_where_the_system_can_and_is_refused_where_not():
+    assert BatchSettings.from_table({"kind": "slurm", "jobs": 2}).jobs == 2
+    assert batch_system("slurm").array_option([1, 2, 3, 7], max_running=2) == ["--array=1-3,7%2"]
+    with pytest.raises(InputError, match=r"^executor\.jobs: pbs arrays take no limit of running tasks here"):
+        BatchSettings.from_table({"kind": "pbs", "jobs": 2})
+    with pytest.raises(InputError, match=r"^executor\.jobs must be in \[1, 1024\], got 0"):
+        BatchSettings.from_table({"kind": "slurm", "jobs": 0})
+
+
+@pytest.mark.parametrize("value, expected", [("python3", "python3"), ("/sw/py-3.11/bin/python3", "/sw/py-3.11/bin/python3")])
+def test_python_is_an_absolute_path_or_a_command_name(value, expected):
+    assert BatchSettings(kind="slurm", python=value).python == expected
+
+
+@pytest.mark.parametrize("value, match", [("bin/python", "expected an absolute path"), ("py thon", "' ' is not allowed"),
+                                          ("/a$(id)/python", "'\\$' is not allowed"), ("", "must be a non-empty string"),
+                                          (3, "must be a string")])
+def test_a_bad_python_is_refused(value, match):
+    with pytest.raises(InputError, match=rf"^executor\.python:? .*{match}"):
+        BatchSettings.from_table({"kind": "slurm", "python": value})
+
+
+def test_the_resources_left_to_the_scheduler_are_named():
+    assert BatchSettings(kind="slurm").scheduler_defaults == ("partition", "account", "time", "mem")
+    assert BatchSettings(kind="slurm", time="1:00:00", account="p1").scheduler_defaults == ("partition", "mem")
 
 
 @pytest.mark.parametrize("value", INJECTIONS)

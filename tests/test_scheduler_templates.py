@@ -92,9 +92,47 @@ def test_values_reaching_the_shell_are_quoted():
     # Paths are from a safe alphabet, but the body still quotes them: shlex.quote is a no-op here,
     # so this pins that the command line is exactly the contract of docs/cluster.md.
     text = render_batch_script(BatchSettings(kind="slurm", points_per_task=2), n_points=3, **PLACES)
-    assert ("/home/alice/granopack/.venv/bin/python -m granopack campaign-task "
+    assert "\npython=/home/alice/granopack/.venv/bin/python\n" in text
+    assert ('"$python" -m granopack campaign-task '
             '/scratch/alice/results/ls_sweep "$task_index" --points-per-task 2 || status=$?') in text
     assert "export GRANOPACK_LAUNCHER=''\n" in text
+
+
+def test_jobs_limits_the_running_array_tasks_in_the_script():
+    text = render_batch_script(BatchSettings(kind="slurm", jobs=2), n_points=4, **PLACES)
+    assert "#SBATCH --array=0-3%2\n" in text
+
+
+def test_the_python_setting_replaces_the_submitting_interpreter():
+    text = render_batch_script(BatchSettings(kind="slurm", python="python3"), n_points=2, **PLACES)
+    assert "\npython=python3\n" in text and ".venv" not in text
+    text = render_batch_script(BatchSettings(kind="slurm", python="/sw/python/3.11/bin/python3"), n_points=2,
+                               **PLACES)
+    assert "\npython=/sw/python/3.11/bin/python3\n" in text
+
+
+def _run_task_script(tmp_path, python: str) -> subprocess.CompletedProcess:
+    """The rendered SLURM script run by bash as SLURM would run array task 0 on a node."""
+    places = {**PLACES, "campaign_dir": str(tmp_path), "log_dir": str(tmp_path), "python": python}
+    script = tmp_path / "job.sh"
+    script.write_text(render_batch_script(BatchSettings(kind="slurm"), n_points=2, **places))
+    env = {"PATH": "/usr/bin:/bin", "SLURM_ARRAY_TASK_ID": "0", "HOME": str(tmp_path)}
+    return subprocess.run(["/bin/bash", str(script)], capture_output=True, text=True, env=env, timeout=60)
+
+
+def test_an_interpreter_missing_on_the_node_is_said_in_the_log(tmp_path):
+    proc = _run_task_script(tmp_path, "/nonexistent/venv/bin/python")
+    assert proc.returncode == 127
+    assert "granopack: no interpreter /nonexistent/venv/bin/python on " in proc.stderr
+    assert "a file system the compute nodes see" in proc.stderr
+
+
+def test_an_interpreter_without_granopack_is_said_in_the_log(tmp_path):
+    system_python = shutil.which("python3", path="/usr/bin")  # Debian's, without granopack
+    proc = _run_task_script(tmp_path, system_python)
+    assert proc.returncode == 1, proc.stderr
+    assert (f"granopack: {system_python} on " in proc.stderr
+            and "cannot import granopack (ModuleNotFoundError: No module named 'granopack')" in proc.stderr)
 
 
 def test_user_template_overrides_one_block(tmp_path):

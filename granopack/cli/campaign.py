@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import shlex
 import sys
 import time
 from pathlib import Path
@@ -98,16 +99,19 @@ def run_campaign(args: argparse.Namespace) -> int:
 
 def _dry_run(campaign, backend: str, as_json: bool) -> int:
     from ..execute import check_inputs, is_done
-    from ..submission import write_script
+    from ..submission import plan_submission
 
     points = campaign.points
     check_inputs(campaign, points)  # every input renders, with the campaign's templates, or the first bad one says why
     plan = [{"index": p.index, "key": p.key, **p.swept, "replica": p.replica, "seed": p.params.seed,
              "done": is_done(campaign, p)} for p in points]
-    script = None if backend == LOCAL else write_script(campaign, points, backend)
+    sub = None if backend == LOCAL else plan_submission(campaign, points, backend)
     if as_json:
-        print_json({"campaign": campaign.name, "output": str(campaign.output), "backend": backend,
-                    "points": plan, "script": None if script is None else str(script)})
+        out = {"campaign": campaign.name, "output": str(campaign.output), "backend": backend, "points": plan,
+               "script": None}
+        if sub is not None:
+            out.update(_submission_json(sub), submit=sub.argv)
+        print_json(out)
         return 0
     swept = sorted({k for table in campaign.sweep for k in table})
     print(f"campaign {campaign.name}: {len(points)} points, engine {campaign.engine}, backend {backend}, "
@@ -116,8 +120,13 @@ def _dry_run(campaign, backend: str, as_json: bool) -> int:
     for row in plan:
         print("  ".join([f"{row['index']:5d}", row["key"], *(_cell(row.get(k, "-")) for k in swept),
                          f"{row['replica']:7d}", str(row["seed"]), "yes" if row["done"] else "no"]))
-    if script is not None:
-        print(f"batch script written (not submitted): {script}")
+    if sub is not None:
+        _print_notes(sub)
+        if sub.script is None:
+            print(f"campaign {campaign.name}: every point is stored; nothing to submit")
+        else:
+            print(f"batch script written (not submitted): {sub.script}")
+            print(f"to submit {len(sub.tasks)} array task(s): {shlex.join(sub.argv)}")
     return 0
 
 
@@ -125,15 +134,25 @@ def _cell(value) -> str:
     return f"{value:g}" if isinstance(value, float) else str(value)
 
 
+def _submission_json(sub) -> dict:
+    return {"tasks": len(sub.tasks), "script": None if sub.script is None else str(sub.script), "notes": sub.notes}
+
+
+def _print_notes(sub) -> None:
+    for note in sub.notes:
+        print(f"note: {note}", file=sys.stderr)
+
+
 def _submit(campaign, points, backend: str, as_json: bool) -> int:
     from ..submission import submit_campaign
 
     sub = submit_campaign(campaign, points, backend)
-    out = {"campaign": campaign.name, "output": str(campaign.output), "backend": backend, "job_id": sub.job_id,
-           "tasks": len(sub.tasks), "script": str(sub.script)}
     if as_json:
-        print_json(out)
-    elif sub.job_id is None:
+        print_json({"campaign": campaign.name, "output": str(campaign.output), "backend": backend,
+                    "job_id": sub.job_id, **_submission_json(sub)})
+        return 0
+    _print_notes(sub)
+    if sub.job_id is None:
         print(f"campaign {campaign.name}: every point is stored; nothing to submit")
     else:
         print(f"submitted {backend} job {sub.job_id}: {len(sub.tasks)} array task(s) of {sub.points_per_task} "

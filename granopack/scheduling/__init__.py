@@ -55,14 +55,15 @@ def executor_kinds() -> tuple[str, ...]:
 
 
 def submit(script_path: str | os.PathLike, kind: str, *, indices: Sequence[int] | None = None,
-           env: Mapping[str, str] | None = None) -> str:
+           max_running: int | None = None, env: Mapping[str, str] | None = None) -> str:
     """Submit a batch script to the batch system `kind`: `BatchSystem.submit`.
 
     `indices` restricts the submission to those array indices (SLURM: ``--array=1,4-6``;
-    PBS: the smallest ``-J`` range covering them). Returns the job id (``"1234"`` for SLURM,
-    ``"1234[].server"`` for a PBS array).
+    PBS: the smallest ``-J`` range covering them), `max_running` of them at most at once
+    (SLURM: ``%N``). Returns the job id (``"1234"`` for SLURM, ``"1234[].server"`` for a PBS
+    array).
     """
-    return batch_system(kind).submit(script_path, indices=indices, env=env)
+    return batch_system(kind).submit(script_path, indices=indices, max_running=max_running, env=env)
 
 
 def queue_state(job_id: str, kind: str, *, env: Mapping[str, str] | None = None) -> dict[int, str]:

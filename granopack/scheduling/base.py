@@ -54,6 +54,9 @@ class BatchSystem:
         What to do when a command is not on PATH.
     default_launcher : str
         MPI launcher when ``ntasks > 1`` and ``executor.launcher`` is unset.
+    limits_running : bool
+        Whether `array_option` (and the template) honour a limit of array tasks running at
+        once (``executor.jobs``); where false, ``executor.jobs`` is refused.
     job_id : re.Pattern
         What a job id looks like (checked before it reaches a command).
     finished : tuple of str
@@ -66,6 +69,7 @@ class BatchSystem:
     submit_options: ClassVar[tuple[str, ...]] = ()
     install_hint: ClassVar[str] = "run on the cluster's login node"
     default_launcher: ClassVar[str] = "mpirun"
+    limits_running: ClassVar[bool] = False
     job_id: ClassVar[re.Pattern] = re.compile(r"\d+")
     finished: ClassVar[tuple[str, ...]] = ()
 
@@ -76,9 +80,11 @@ class BatchSystem:
 
     # -- the parts a subclass declares -------------------------------------------------------
 
-    def array_option(self, indices: Sequence[int]) -> list[str]:
+    def array_option(self, indices: Sequence[int], max_running: int | None = None) -> list[str]:
         """Options of `submit_command` that restrict a submission to these array indices
-        (sorted, distinct, >= 0, not every task of the script)."""
+        (sorted, distinct, >= 0, not every task of the script), at most `max_running` of them
+        running at once (passed only where `limits_running`: others may declare
+        ``array_option(self, indices)``)."""
         raise NotImplementedError
 
     def parse_job_id(self, stdout: str) -> str:
@@ -101,8 +107,19 @@ class BatchSystem:
             raise InputError(f"job_id: not a {self.name} job id: {job_id!r}", key="job_id")
         return job_id
 
+    def submit_argv(self, script_path: str | os.PathLike, *, indices: Sequence[int] | None = None,
+                    max_running: int | None = None) -> list[str]:
+        """The command line `submit` runs (``--dry-run`` prints it): see `submit`."""
+        if indices is None:
+            array = []
+        elif max_running is None:  # a system without limits_running declares array_option(indices)
+            array = self.array_option(_indices(indices))
+        else:
+            array = self.array_option(_indices(indices), max_running)
+        return [self.submit_command, *self.submit_options, *array, str(script_path)]
+
     def submit(self, script_path: str | os.PathLike, *, indices: Sequence[int] | None = None,
-               env: Mapping[str, str] | None = None) -> str:
+               max_running: int | None = None, env: Mapping[str, str] | None = None) -> str:
         """Submit a batch script from its own folder; return the job id.
 
         Parameters
@@ -112,6 +129,9 @@ class BatchSystem:
         indices : sequence of int, optional
             Run only these array indices (e.g. the tasks that still have work on a rerun);
             default every task of the script. How they are passed is `array_option`.
+        max_running : int, optional
+            With `indices`: at most this many of them run at once (``executor.jobs``; the
+            script's own directive holds it for a submission of every task).
         env : mapping, optional
             Environment for the command (e.g. with ``SLURM_CONF``); default the current one.
 
@@ -124,8 +144,7 @@ class BatchSystem:
         path = Path(script_path)
         if not path.is_file():
             raise InputError(f"script_path: no such file: {path}", key="script_path")
-        array = [] if indices is None else self.array_option(_indices(indices))
-        argv = [self.submit_command, *self.submit_options, *array, str(path)]
+        argv = self.submit_argv(path, indices=indices, max_running=max_running)
         proc = self._run(argv, env, cwd=str(path.parent.absolute()))
         if proc.returncode != 0:
             raise SchedulerError(f"{argv[0]} refused {path}: {_last_line(proc.stderr or proc.stdout)}")

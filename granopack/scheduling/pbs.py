@@ -27,7 +27,7 @@ class Pbs(BatchSystem):
     job_id = re.compile(r"\d+(\[\d*\])?(\.[A-Za-z0-9_.-]+)?")
     finished = ("Unknown Job Id", "Job has finished")
 
-    def array_option(self, indices: Sequence[int]) -> list[str]:
+    def array_option(self, indices: Sequence[int], max_running: int | None = None) -> list[str]:
         """``-J a-b``, the smallest range covering `indices` (it overrides the script's ``#PBS -J``).
 
         PBS Pro's ``-J`` takes one range and refuses a one-element array, so a single index

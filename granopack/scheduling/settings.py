@@ -12,7 +12,8 @@ import math
 import os
 import re
 import shlex
-from dataclasses import dataclass, fields
+from dataclasses import MISSING, dataclass, field, fields
+from functools import partial
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -125,8 +126,30 @@ def _template_dir(value: Any, key: str) -> Path:
     return path
 
 
-def _optional(check, value: Any, key: str, *args):
-    return None if value is None else check(value, key, *args)
+def _python(value: Any, key: str) -> str:
+    """The tasks' interpreter: an absolute path, or a bare command name found on the node's PATH."""
+    text = _fspath(value, key)
+    return _abs_path(text, key) if "/" in text else _checks.token(text, key, NAME)
+
+
+def _optional(check, *args):
+    """``check(value, key, *args)``, with None meaning "not set"."""
+    return lambda value, key: None if value is None else check(value, key, *args)
+
+
+def _setting(help: str, check, default: Any = None, *, range: str) -> Any:
+    """A field of `BatchSettings` with its declaration: ``check(value, key) -> value``, the
+    accepted values in words (``range``) and one line of meaning (``help``), which
+    docs/campaign.md is generated from (`granopack.campaign.schema`)."""
+    return field(default=default, metadata={"help": help, "check": check, "range": range})
+
+
+def _word_list(alphabet: Alphabet):
+    return lambda value, key: tuple(_checks.token(m, f"{key}[{i}]", alphabet) for i, m in enumerate(_strings(value, key)))
+
+
+def _setup_lines(value: Any, key: str) -> tuple:
+    return tuple(_setup_line(line, f"{key}[{i}]") for i, line in enumerate(_strings(value, key)))
 
 
 @dataclass(frozen=True)
@@ -135,7 +158,8 @@ class BatchSettings:
 
     Build it with `BatchSettings.from_table` from the parsed TOML table, or directly with
     keywords (same validation). Values are normalised: ``time`` becomes ``"HH:MM:SS"``,
-    ``mem`` becomes MiB (``"4G"`` -> ``"4096M"``), lists become tuples.
+    ``mem`` becomes MiB (``"4G"`` -> ``"4096M"``), lists become tuples. Each field declares
+    its check, its accepted values and its meaning (the table of docs/campaign.md).
 
     Parameters
     ----------
@@ -154,6 +178,9 @@ class BatchSettings:
         MPI ranks per array task (>= 1); above 1 the engine runs under `launcher`.
     points_per_task : int, default 1
         Campaign points run one after the other by each array task (>= 1).
+    jobs : int, optional
+        At most this many array tasks run at once (SLURM ``--array=0-9%N``); only for a
+        batch system whose `BatchSystem.limits_running` is true (PBS: refused).
     modules : list of str, default ()
         Environment modules, ``module load``-ed in order before the task.
     setup : list of str, default ()
@@ -162,46 +189,54 @@ class BatchSettings:
     launcher : str, optional
         MPI launcher command, default the system's (``"srun"`` for SLURM, ``"mpirun"`` for PBS);
         ``-n <ntasks>`` is appended. Words of letters, digits and ``_ . , + = / : @ -``.
+    python : str, optional
+        The interpreter the tasks run granopack with: an absolute path, or a command name
+        looked up on the compute node's PATH after `modules` and `setup` (``"python3"``).
+        Default the interpreter that submits (`render_batch_script`'s ``python``).
     template_dir : str or path, optional
         A folder searched before the packaged templates (``slurm.sh.j2``, ``pbs.sh.j2``,
         ``base.sh.j2``); must exist.
     """
 
-    kind: str
-    partition: str | None = None
-    account: str | None = None
-    time: str | None = None
-    mem: str | None = None
-    ntasks: int = 1
-    points_per_task: int = 1
-    modules: tuple[str, ...] = ()
-    setup: tuple[str, ...] = ()
-    launcher: str | None = None
-    template_dir: Path | None = None
+    kind: str = _setting("the batch system that runs the array", lambda v, k: batch_system(v, k).name, MISSING,
+                         range="a registered batch system")
+    partition: str | None = _setting("SLURM partition (a comma list) or PBS queue; unset: the scheduler's default",
+                                     _optional(_checks.token, PARTITION), range=PARTITION.description)
+    account: str | None = _setting("account / project charged; unset: the scheduler's default",
+                                   _optional(_checks.token, NAME), range=NAME.description)
+    time: str | None = _setting("wall time per array task, hours may exceed 24; unset: the scheduler's default",
+                                _optional(_time), range='"HH:MM:SS" or a TOML time, > 0, MM and SS < 60')
+    mem: str | None = _setting("memory per array task; unset: the scheduler's default", _optional(_mem),
+                               range='"4G", "500M", "1.5GB" (K, M, G, T binary), > 0')
+    ntasks: int = _setting("MPI ranks of the engine per array task (above 1 it runs under the launcher)",
+                           partial(_checks.integer, lo=1), 1, range=">= 1")
+    points_per_task: int = _setting("campaign points run one after the other by each array task",
+                                    partial(_checks.integer, lo=1), 1, range=">= 1")
+    jobs: int | None = _setting("at most this many array tasks run at once (SLURM --array=...%N; refused for PBS); "
+                                "unset: as many as the scheduler allows",
+                                _optional(_checks.integer, 1, 1024), range="in [1, 1024]")
+    modules: tuple[str, ...] = _setting("environment modules, module load-ed in order before the task",
+                                        _word_list(MODULE), (), range=MODULE.description)
+    setup: tuple[str, ...] = _setting("shell lines run after the modules, verbatim (docs/cluster.md)",
+                                      _setup_lines, (), range="one simple shell command per line")
+    launcher: str | None = _setting('MPI launcher when ntasks > 1, "-n NTASKS" appended; unset: the system\'s '
+                                    '(srun / mpirun)', _optional(_launcher), range=WORD.description + ", single spaces")
+    python: str | None = _setting("the interpreter the tasks run granopack with (a path the compute nodes see, or "
+                                  "a command on their PATH after modules and setup); unset: the one that submits",
+                                  _optional(_python), range="an absolute path, or a command name")
+    template_dir: Path | None = _setting("a folder of batch templates searched first (relative to the campaign file)",
+                                         _optional(_template_dir), range="an existing folder")
 
     def __post_init__(self) -> None:
-        w = "executor."
-        values = {
-            "kind": batch_system(self.kind, w + "kind").name,
-            "partition": _optional(_checks.token, self.partition, w + "partition", PARTITION),
-            "account": _optional(_checks.token, self.account, w + "account", NAME),
-            "time": _optional(_time, self.time, w + "time"),
-            "mem": _optional(_mem, self.mem, w + "mem"),
-            "ntasks": _checks.integer(self.ntasks, w + "ntasks", lo=1),
-            "points_per_task": _checks.integer(self.points_per_task, w + "points_per_task", lo=1),
-            "modules": tuple(_checks.token(m, f"{w}modules[{i}]", MODULE)
-                             for i, m in enumerate(_strings(self.modules, w + "modules"))),
-            "setup": tuple(_setup_line(line, f"{w}setup[{i}]")
-                           for i, line in enumerate(_strings(self.setup, w + "setup"))),
-            "launcher": _optional(_launcher, self.launcher, w + "launcher"),
-            "template_dir": _optional(_template_dir, self.template_dir, w + "template_dir"),
-        }
-        for name, value in values.items():
-            object.__setattr__(self, name, value)
+        for f in fields(self):
+            object.__setattr__(self, f.name, f.metadata["check"](getattr(self, f.name), "executor." + f.name))
+        if self.jobs is not None and not batch_system(self.kind).limits_running:
+            raise InputError(f"executor.jobs: {self.kind} arrays take no limit of running tasks here; remove "
+                             f"executor.jobs (or add the directive in a site template, docs/cluster.md)",
+                             key="executor.jobs")
 
     @classmethod
-    def from_table(cls, table: Mapping[str, Any], *, base_dir: str | os.PathLike | None = None,
-                   extra_keys: tuple[str, ...] = ()) -> BatchSettings:
+    def from_table(cls, table: Mapping[str, Any], *, base_dir: str | os.PathLike | None = None) -> BatchSettings:
         """Validate a campaign's ``[executor]`` table (a dict as parsed by `tomllib`).
 
         Parameters
@@ -211,8 +246,6 @@ class BatchSettings:
         base_dir : str or path, optional
             Folder a relative ``template_dir`` is relative to (the campaign file's folder);
             default the current directory.
-        extra_keys : tuple of str
-            Keys the caller handles itself (e.g. the local executor's ``jobs``): skipped here.
 
         Returns
         -------
@@ -226,14 +259,14 @@ class BatchSettings:
         if not isinstance(table, Mapping):
             raise InputError(f"executor must be a table, got {table!r} ({type(table).__name__})", key="executor")
         known = [f.name for f in fields(cls)]
-        unknown = [k for k in table if k not in known and k not in extra_keys]
+        unknown = [k for k in table if k not in known]
         if unknown:
             raise InputError(f"executor.{unknown[0]}: unknown key; valid keys are {', '.join(known)}",
                              key=f"executor.{unknown[0]}")
         if "kind" not in table:
             raise InputError(f"executor.kind: missing; please choose one of {', '.join(BATCH_SYSTEMS)}",
                              key="executor.kind")
-        values = {k: v for k, v in table.items() if k in known}
+        values = dict(table)
         if values.get("template_dir") is not None:
             key = "executor.template_dir"
             values["template_dir"] = Path(base_dir or ".") / _checks.token(_fspath(values["template_dir"], key),
@@ -252,6 +285,12 @@ class BatchSettings:
     def mem_mib(self) -> int | None:
         """Memory per array task in MiB (SLURM's ``M``), or None when unset."""
         return None if self.mem is None else int(self.mem[:-1])
+
+    @property
+    def scheduler_defaults(self) -> tuple[str, ...]:
+        """The resource keys left unset (of partition, account, time, mem): for them the
+        scheduler's (or the site's) defaults apply."""
+        return tuple(k for k in ("partition", "account", "time", "mem") if getattr(self, k) is None)
 
     @property
     def launcher_prefix(self) -> str:
@@ -282,8 +321,10 @@ def render_batch_script(settings: BatchSettings, *, job_name: str, campaign_dir:
         Number of campaign points (>= 1); the array has ``ceil(n_points / points_per_task)``
         tasks, indices ``0 .. size-1``.
     python : str or path
-        Absolute path of the interpreter the tasks run (normally `sys.executable` of the
-        submitting installation; not resolved, so a venv's symlink stays a venv).
+        Absolute path of the interpreter the tasks run unless ``settings.python`` says
+        otherwise (normally `sys.executable` of the submitting installation; not resolved, so
+        a venv's symlink stays a venv). The script checks on the node, before the task, that
+        it exists and imports granopack, and says so in the task's log if not.
     log_dir : str or path
         Absolute path of the folder for the per-task logs
         ``<job_name>_<job id>_<array index>.log``. It must exist before submission (SLURM does
@@ -308,11 +349,12 @@ def render_batch_script(settings: BatchSettings, *, job_name: str, campaign_dir:
         "job_name": _checks.token(job_name, "job_name", JOB),
         "campaign_dir": _abs_path(campaign_dir, "campaign_dir"),
         "log_dir": _abs_path(log_dir, "log_dir").rstrip("/") or "/",
-        "python": _abs_path(python, "python"),
+        "python": settings.python or _abs_path(python, "python"),
         "n_points": n_points,
         "n_tasks": n_tasks,
         "last_index": n_tasks - 1,
         "points_per_task": settings.points_per_task,
+        "jobs": settings.jobs,
         "ntasks": settings.ntasks,
         "launcher": settings.launcher_prefix,
         "partition": settings.partition,

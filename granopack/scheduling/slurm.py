@@ -18,12 +18,15 @@ class Slurm(BatchSystem):
     install_hint = ("install the SLURM client (Debian: apt-get install slurm-client; ./bootstrap does) "
                     "or run on the cluster's login node")
     default_launcher = "srun"
+    limits_running = True
     job_id = re.compile(r"\d+(_\d+)?")
     finished = ("already completing or completed", "Invalid job id")
 
-    def array_option(self, indices: Sequence[int]) -> list[str]:
-        """``--array=0-2,5,7-8``: it overrides the script's ``#SBATCH --array``."""
-        return ["--array=" + ",".join(str(a) if a == b else f"{a}-{b}" for a, b in index_ranges(indices))]
+    def array_option(self, indices: Sequence[int], max_running: int | None = None) -> list[str]:
+        """``--array=0-2,5,7-8`` (``%N`` appended: at most N running at once): it overrides the
+        script's ``#SBATCH --array``."""
+        spec = ",".join(str(a) if a == b else f"{a}-{b}" for a, b in index_ranges(indices))
+        return [f"--array={spec}" + ("" if max_running is None else f"%{max_running}")]
 
     def parse_job_id(self, stdout: str) -> str:
         """``--parsable`` prints ``<id>`` or ``<id>;<cluster>``."""

@@ -32,6 +32,17 @@ source "$HOME/venvs/gp/env.sh"
 export GRANOPACK_NTASKS=4
 export GRANOPACK_LAUNCHER='mpirun -n 4'
 cd /scratch/alice/results/ls_sweep
+
+# The interpreter must exist on this node and import granopack (docs/cluster.md, "The interpreter").
+python=/home/alice/granopack/.venv/bin/python
 status=0
-/home/alice/granopack/.venv/bin/python -m granopack campaign-task /scratch/alice/results/ls_sweep "$task_index" --points-per-task 3 || status=$?
+if ! command -v "$python" >/dev/null 2>&1; then
+    echo "granopack: no interpreter $python on $(hostname): the installation that submitted must be on a file system the compute nodes see, or set [executor] python (docs/cluster.md)" >&2
+    status=127
+elif ! import_error=$("$python" -c 'import granopack' 2>&1); then
+    echo "granopack: $python on $(hostname) cannot import granopack (${import_error##*$'\n'}): install granopack for it, or set [executor] python (docs/cluster.md)" >&2
+    status=1
+else
+    "$python" -m granopack campaign-task /scratch/alice/results/ls_sweep "$task_index" --points-per-task 3 || status=$?
+fi
 exit "$status"
