@@ -33,7 +33,7 @@ from pathlib import Path
 from typing import Iterator
 
 from ._process import die_with_parent
-from .campaign import Campaign, Point, load
+from .campaign import Campaign, Point, load, region
 from .errors import InputError
 from ._files import atomic_text
 
@@ -178,7 +178,10 @@ def _run_claimed(campaign: Campaign, point: Point, folder: Path, ranks: int) -> 
     try:
         result = runners.run(point.engine, point.params, folder, np=ranks, timeout=campaign.timeout,
                              template_dir=campaign.template_dir)
-        pooled = result.stats()
+        pooled = result.stats(region(campaign.analysis))
+        if pooled.phi.size == 0:
+            raise InputError(f"no cell lies wholly inside analysis.region {campaign.analysis['region']} "
+                             f"(the box is [0, {point.params.box_length:.6g})^2)")
         model = campaign.model
         models = predict_families(
             pooled.gaps, pooled.r_small, radii=point.params.radii, weights=point.params.weights,

@@ -161,15 +161,16 @@ class RunResult:
                                     log_path=self.log_path, returncode=self.returncode)
         return packing
 
-    def stats(self):
-        """The measured local statistics of the final configuration (a granopack.stats.PooledStats).
+    def stats(self, region=None):
+        """The measured local statistics of the final configuration (a granopack.stats.PooledStats),
+        of the cells inside `region` (a granopack.stats.Region; None: every cell).
 
         Never refused as implausible (``allow_overlaps``): the runner has checked the grown
         packing itself (its largest overlap against the tolerance).
         """
         from granopack.stats import measure, pool
 
-        return pool([measure(self.packing(), allow_overlaps=True)])
+        return pool([measure(self.packing(), region=region, allow_overlaps=True)])
 
 
 def find_binary(name: str, engine: str, package: str | None = None) -> str:
