@@ -142,3 +142,55 @@ def test_a_task_that_dies_before_its_points_shows_its_log_in_status(slurm_cluste
     assert "module" in out.stdout  # the log's tail: 'module: command not found'
     counts = json.loads(granopack("status", tmp_path / "camp", "--json", env=env).stdout)
     assert counts["pending"] == 4 and [t["task"] for t in counts["failed_tasks"]] == [0, 1]
+
+
+def _intervals(records: dict) -> list[tuple]:
+    """(start, end) of each finished array task, from SLURM's job-completion log, by start."""
+    from datetime import datetime
+
+    return sorted((datetime.fromisoformat(r["StartTime"]), datetime.fromisoformat(r["EndTime"]))
+                  for r in records.values())
+
+
+def test_jobs_limits_the_running_array_tasks_and_dry_run_shows_each_submission(slurm_cluster, tmp_path):
+    env = slurm_cluster.env
+    executor = f'partition = "{slurm_cluster.partition}"\njobs = 1\ntime = "00:10:00"'
+    path = write(tmp_path, "limited", kind="slurm", output="camp", executor=executor)
+    script = tmp_path / "camp" / "array.slurm.sh"
+
+    dry = granopack("campaign", path, "--dry-run", env=env)
+    assert dry.returncode == 0, dry.stderr
+    assert "#SBATCH --array=0-3%1\n" in script.read_text()
+    assert f"to submit 4 array task(s): sbatch --parsable {script}" in dry.stdout
+    # one line names the resources left to the scheduler's defaults
+    assert dry.stderr.strip() == "note: slurm: no account, mem in [executor]: the scheduler's defaults apply (docs/cluster.md)"
+
+    sub = granopack("campaign", path, env=env)
+    assert sub.returncode == 0 and "submitted slurm job" in sub.stdout, sub.stderr
+    assert "the scheduler's defaults apply" in sub.stderr
+    job = sub.stdout.split("submitted slurm job ")[1].split(":")[0]
+    spans = _intervals(slurm_cluster.wait(job, n_tasks=4, timeout=300))
+    # 2 CPUs: without the limit two tasks run at once; with jobs = 1, one after the other
+    assert all(nxt[0] >= prev[1] for prev, nxt in zip(spans, spans[1:])), spans
+
+    # points 1 and 3 lost: the rerun submits those two tasks, still one at a time
+    points = sorted((tmp_path / "camp" / "runs").glob("*/result.h5"))
+    plan = json.loads(granopack("campaign", path, "--dry-run", "--json", env=env).stdout)
+    lost = [row["key"] for row in plan["points"] if row["index"] in (1, 3)]
+    for key in lost:
+        (tmp_path / "camp" / "runs" / key / "result.h5").unlink()
+    plan = json.loads(granopack("campaign", path, "--dry-run", "--json", env=env).stdout)
+    assert plan["tasks"] == 2 and plan["submit"] == ["sbatch", "--parsable", "--array=1,3%1", str(script)]
+    again = json.loads(granopack("campaign", path, "--json", env=env).stdout)
+    assert again["tasks"] == 2
+    spans = _intervals(slurm_cluster.wait(again["job_id"], n_tasks=2, timeout=300))
+    assert spans[1][0] >= spans[0][1], spans
+    assert len(sorted((tmp_path / "camp" / "runs").glob("*/result.h5"))) == len(points) == 4
+
+    # every point stored: the dry run writes no script and says there is nothing to submit
+    script.unlink()
+    done = granopack("campaign", path, "--dry-run", env=env)
+    assert done.returncode == 0 and "every point is stored; nothing to submit" in done.stdout
+    assert not script.exists() and "--array" not in done.stdout
+    as_json = json.loads(granopack("campaign", path, "--dry-run", "--json", env=env).stdout)
+    assert (as_json["tasks"], as_json["script"], as_json["submit"]) == (0, None, [])
