@@ -149,3 +149,10 @@ def test_documented_ranges_are_the_validators(tmp_path, row, m):
     for value in inside:
         message = attempt(value)  # may be refused for another reason (a box too small), never as out of range
         assert message is None or f"{row.key} must be in" not in message, (value, message)
+
+
+def test_docs_cluster_md_maps_every_batch_setting():
+    text = (ROOT / "docs" / "cluster.md").read_text(encoding="utf-8")
+    table = text.split("what each becomes in the script:")[1].split("\n\n")[1]
+    keys = [re.match(r"\| `(\w+)` \|", line).group(1) for line in table.splitlines()[2:]]
+    assert keys == [f.name for f in dataclasses.fields(BatchSettings)]

@@ -219,8 +219,9 @@ class BatchSettings:
                                         _word_list(MODULE), (), range=MODULE.description)
     setup: tuple[str, ...] = _setting("shell lines run after the modules, verbatim (docs/cluster.md)",
                                       _setup_lines, (), range="one simple shell command per line")
-    launcher: str | None = _setting('MPI launcher when ntasks > 1, "-n NTASKS" appended; unset: the system\'s '
-                                    '(srun / mpirun)', _optional(_launcher), range=WORD.description + ", single spaces")
+    launcher: str | None = _setting('MPI launcher when ntasks > 1, "-n NTASKS" appended, exported as GRANOPACK_LAUNCHER '
+                                    "(the LAMMPS runner does not read it yet: docs/cluster.md); unset: the system's "
+                                    "(srun / mpirun)", _optional(_launcher), range=WORD.description + ", single spaces")
     python: str | None = _setting("the interpreter the tasks run granopack with (a path the compute nodes see, or "
                                   "a command on their PATH after modules and setup); unset: the one that submits",
                                   _optional(_python), range="an absolute path, or a command name")
