@@ -194,3 +194,16 @@ def test_jobs_limits_the_running_array_tasks_and_dry_run_shows_each_submission(s
     assert not script.exists() and "--array" not in done.stdout
     as_json = json.loads(granopack("campaign", path, "--dry-run", "--json", env=env).stdout)
     assert (as_json["tasks"], as_json["script"], as_json["submit"]) == (0, None, [])
+
+
+def test_an_interpreter_the_nodes_do_not_have_is_named_in_status(slurm_cluster, tmp_path):
+    env = slurm_cluster.env
+    executor = f'partition = "{slurm_cluster.partition}"\npoints_per_task = 2\npython = "/nonexistent/venv/bin/python"'
+    path = write(tmp_path, "nopython", kind="slurm", output="camp", executor=executor)
+    job = json.loads(granopack("campaign", path, "--json", env=env).stdout)
+    records = slurm_cluster.wait(job["job_id"], n_tasks=2, timeout=120)
+    assert {r["ExitCode"] for r in records.values()} == {"127:0"}, records
+    out = granopack("status", tmp_path / "camp", env=env)
+    assert "array task 0 ended without a result for point(s) 0, 1" in out.stdout
+    assert "granopack: no interpreter /nonexistent/venv/bin/python on " in out.stdout
+    assert "a file system the compute nodes see" in out.stdout
