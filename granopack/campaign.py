@@ -119,14 +119,14 @@ class Key:
         The key in its table.
     help : str
         Its meaning, one line, with its unit.
-    check : callable or None
+    check : callable
         ``check(value, "table.name") -> value`` for a value that is given (mostly a
         `granopack._checks` function with its bounds, as a `functools.partial`, from which
-        the documented type and range are derived); None: taken as given, and the table's own
-        code checks it.
+        the documented type and range are derived).
     default
-        The value when the key is absent; None: unset (left out of the point key);
-        `REQUIRED`: the key must be given.
+        The value when the key is absent, or a function of no arguments returning it (read
+        when the file is); None: unset (left out of the point key); `REQUIRED`: the key must
+        be given.
     type, range : str
         How the documentation says the type and the accepted values, when `check` does not.
     default_text : str
@@ -135,7 +135,7 @@ class Key:
 
     name: str
     help: str
-    check: Callable[[Any, str], Any] | None
+    check: Callable[[Any, str], Any]
     default: Any = REQUIRED
     type: str = ""
     range: str = ""
@@ -225,7 +225,7 @@ ANALYSIS_KEYS = (
 )
 MODEL_KEYS = (
     Key("gaps", "the P(s) families the model is run with for each point (docs/model.md)", _gaps,
-        list(measured_families()), type="list of str",
+        lambda: list(measured_families()), type="list of str",
         range=f"distinct names of {', '.join(measured_families())}"),
     Key("samples", "Monte Carlo samples of the model per family and point", partial(_checks.integer, lo=100, hi=10**8),
         10_000),
@@ -286,7 +286,7 @@ def schema() -> list[KeyDoc]:
 
 def _row(table: str, key: Key) -> KeyDoc:
     kind, accepted = _describe(key.check)
-    default = key.default_text or ("required" if key.default is REQUIRED else _toml(key.default))
+    default = key.default_text or ("required" if key.default is REQUIRED else _toml(_default(key)))
     return KeyDoc(table, key.name, key.type or kind, key.range or accepted, default, key.help)
 
 
@@ -483,6 +483,10 @@ def _read(table: dict, where: str, keys: tuple[Key, ...]) -> dict:
     _keys(table, where, {k.name for k in keys}, required={k.name for k in keys if k.default is REQUIRED})
     out = {}
     for key in keys:
-        value = table.get(key.name, key.default)
-        out[key.name] = value if value is None or key.check is None else key.check(value, f"{where}.{key.name}")
+        value = table[key.name] if key.name in table else _default(key)
+        out[key.name] = None if value is None else key.check(value, f"{where}.{key.name}")
     return out
+
+
+def _default(key: Key) -> Any:
+    return key.default() if callable(key.default) else key.default

@@ -179,7 +179,7 @@ def _run_claimed(campaign: Campaign, point: Point, folder: Path, ranks: int) -> 
         result = runners.run(point.engine, point.params, folder, np=ranks, timeout=campaign.timeout,
                              template_dir=campaign.template_dir)
         pooled = result.stats(region(campaign.analysis))
-        if pooled.phi.size == 0:
+        if pooled.phi.size == 0 and "region" in campaign.analysis:
             raise InputError(f"no cell lies wholly inside analysis.region {campaign.analysis['region']} "
                              f"(the box is [0, {point.params.box_length:.6g})^2)")
         model = campaign.model

@@ -16,7 +16,8 @@ def add_parser(sub) -> None:
     p = sub.add_parser(
         "campaign",
         help="run a campaign file: every point rendered, run, analysed, modelled and stored",
-        description="Run the sweep of a campaign TOML file (see campaigns/ls_sweep.toml). Points "
+        description="Run the sweep of a campaign TOML file (see campaigns/ls_sweep.toml; every key, its type, "
+        "range and default: docs/campaign.md). Points "
         "already stored are skipped, failed or interrupted ones rerun. Results: <output>/campaign.h5 "
         "(docs/hdf5.md), one run folder per point under <output>/runs/. Exit code 0 if every point "
         "succeeded, 1 if some failed, 2 for a bad campaign file.",
@@ -30,7 +31,8 @@ def add_parser(sub) -> None:
                    help="the campaign folder, instead of the file's [campaign] output (which must stay "
                    "next to the campaign file): e.g. a folder on scratch")
     p.add_argument("--dry-run", action="store_true",
-                   help="render every input and print the plan (cluster: write the batch script) without running")
+                   help="render every input and print the plan without running (cluster: write the batch script "
+                   "and print the command that would submit it, or 'nothing to submit' when every point is stored)")
     add_json_flag(p)
     p.set_defaults(run=run_campaign)
 
