@@ -175,7 +175,8 @@ class BatchSettings:
     mem : str, optional
         Memory per array task, ``"4G"``, ``"500M"``, ``"1.5GB"``; K, M, G, T are binary units.
     ntasks : int, default 1
-        MPI ranks per array task (>= 1); above 1 the engine runs under `launcher`.
+        MPI ranks per array task (>= 1), ``GRANOPACK_NTASKS``: above 1 the LAMMPS runner
+        starts them with ``mpirun -np N`` (docs/cluster.md).
     points_per_task : int, default 1
         Campaign points run one after the other by each array task (>= 1).
     jobs : int, optional
@@ -188,7 +189,9 @@ class BatchSettings:
         command substitution, ``;``, ``&``, ``|``, here-document or unbalanced quote).
     launcher : str, optional
         MPI launcher command, default the system's (``"srun"`` for SLURM, ``"mpirun"`` for PBS);
-        ``-n <ntasks>`` is appended. Words of letters, digits and ``_ . , + = / : @ -``.
+        ``-n <ntasks>`` is appended and the result exported as ``GRANOPACK_LAUNCHER`` for site
+        templates (the LAMMPS runner does not read it). Words of letters, digits and
+        ``_ . , + = / : @ -``.
     python : str, optional
         The interpreter the tasks run granopack with: an absolute path, or a command name
         looked up on the compute node's PATH after `modules` and `setup` (``"python3"``).
@@ -208,7 +211,7 @@ class BatchSettings:
                                 _optional(_time), range='"HH:MM:SS" or a TOML time, > 0, MM and SS < 60')
     mem: str | None = _setting("memory per array task; unset: the scheduler's default", _optional(_mem),
                                range='"4G", "500M", "1.5GB" (K, M, G, T binary), > 0')
-    ntasks: int = _setting("MPI ranks of the engine per array task (above 1 it runs under the launcher)",
+    ntasks: int = _setting("MPI ranks of the engine per array task (above 1: mpirun -np N, docs/cluster.md)",
                            partial(_checks.integer, lo=1), 1, range=">= 1")
     points_per_task: int = _setting("campaign points run one after the other by each array task",
                                     partial(_checks.integer, lo=1), 1, range=">= 1")
