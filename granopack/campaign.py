@@ -434,9 +434,8 @@ def _campaign(path: Path, doc: dict, *, check_output: bool = True) -> Campaign:
 
     # a key left unset (None) is not part of the settings, so a new optional key leaves the
     # point keys of existing campaigns as they were
-    analysis = {k: v for k, v in _read(_table(doc, "analysis", default={}), "analysis", ANALYSIS_KEYS).items()
-                if v is not None}
-    model = _read(_table(doc, "model", default={}), "model", MODEL_KEYS)
+    analysis, model = ({k: v for k, v in _read(_table(doc, name, default={}), name, keys).items() if v is not None}
+                       for name, keys in (("analysis", ANALYSIS_KEYS), ("model", MODEL_KEYS)))
 
     table = dict(_table(doc, "executor", default={}))
     kind = _checks.choice(table.get("kind", LOCAL), "executor.kind", executor_kinds())
