@@ -33,7 +33,7 @@ from pathlib import Path
 from typing import Iterator
 
 from ._process import die_with_parent
-from .campaign import Campaign, Point, load
+from .campaign import Campaign, Point, load, region
 from .errors import InputError
 from ._files import atomic_text
 
@@ -168,6 +168,7 @@ def run_point(campaign: Campaign, point: Point, *, ranks: int = 1) -> Outcome:
 def _run_claimed(campaign: Campaign, point: Point, folder: Path, ranks: int) -> Outcome:
     from . import runners
     from .compare import predict_families
+    from .families import Empirical, needs_species
     from .store import write_point
 
     start = time.perf_counter()
@@ -178,11 +179,15 @@ def _run_claimed(campaign: Campaign, point: Point, folder: Path, ranks: int) -> 
     try:
         result = runners.run(point.engine, point.params, folder, np=ranks, timeout=campaign.timeout,
                              template_dir=campaign.template_dir, command=campaign.engine_command)
-        pooled = result.stats()
+        pooled = result.stats(region(campaign.analysis))
+        if pooled.phi.size == 0 and "region" in campaign.analysis:
+            raise InputError(f"no cell lies wholly inside analysis.region {campaign.analysis['region']} "
+                             f"(the box is [0, {point.params.box_length:.6g})^2)")
         model = campaign.model
         models = predict_families(
-            pooled.gaps, pooled.r_small, radii=point.params.radii, weights=point.params.weights,
-            names=model["gaps"], samples=model["samples"], seed=point.params.seed, negative="clip",
+            Empirical.from_stats(pooled, negative="clip", by_species=needs_species(model["gaps"])), pooled.r_small,
+            radii=point.params.radii, weights=point.params.weights, specs=model["gaps"],
+            unit=model.get("gap_unit", "rs"), samples=model["samples"], seed=point.params.seed,
             redistribute=model["redistribute"], construction=model["construction"],
         )
         meta = {
