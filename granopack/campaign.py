@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 from .engines import DEFAULT_TIMEOUT_S, ENGINES, engine_command, resolve
-from .parameters import MAX_SEED, TARGETS, GrowthParameters
+from .parameters import KEY_NEUTRAL, MAX_SEED, TARGETS, GrowthParameters
 from . import _checks
 from .errors import InputError
 from .families import GAP_UNITS, check_specs, default_families, measured_families, parse_spec
@@ -354,8 +354,10 @@ def derive_seed(campaign_seed: int, engine: str, params: dict, replica: int) -> 
 
 
 def point_key(engine: str, params: GrowthParameters, analysis: dict, model: dict) -> str:
-    """16 hex digits identifying everything that determines a point's stored result."""
-    text = json.dumps([engine, params.to_dict(), analysis, model], sort_keys=True)
+    """16 hex digits identifying everything that determines a point's stored result (a field of
+    `parameters.KEY_NEUTRAL` at the value earlier runs had is left out: their keys stay)."""
+    growth = {k: v for k, v in params.to_dict().items() if k not in KEY_NEUTRAL or v != KEY_NEUTRAL[k]}
+    text = json.dumps([engine, growth, analysis, model], sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 

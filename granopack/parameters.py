@@ -45,7 +45,7 @@ from .box import Box
 from .errors import InputError
 
 __all__ = ["DAMPINGS", "MAX_SEED", "MIN_BOX_RADII", "PHI_LOCAL_BOX", "PHI_LOCAL_COARSE", "PHI_LOCAL_CORRECTIONS",
-           "PHI_LOCAL_STRIDE", "PHI_LOCAL_TOLERANCE", "TARGETS", "GrowthParameters"]
+           "PHI_LOCAL_STRIDE", "PHI_LOCAL_TOLERANCE", "KEY_NEUTRAL", "TARGETS", "GrowthParameters"]
 
 #: The smallest box edge allowed, in units of the largest radius: below it an engine's periodic
 #: images (LAMMPS ghost atoms, YADE's periodic collider) interact with themselves.
@@ -73,6 +73,12 @@ PHI_LOCAL_STRIDE = 0.75
 
 #: The damping modes; each engine's record says which it offers and which is its default.
 DAMPINGS = ("local", "viscous")
+
+#: Fields added after campaign point keys were first stored, with the value every earlier run
+#: had: while a field holds it, it stays out of a point's key (`granopack.campaign.point_key`),
+#: so an existing campaign's points keep their keys and results. A YADE point under the new
+#: default (local damping) is another run, and gets another key.
+KEY_NEUTRAL = {"phi_local": None, "damping": "viscous"}
 
 
 def _optional(check: Callable[[Any, str], Any]) -> Callable[[Any, str], Any]:

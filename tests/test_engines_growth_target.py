@@ -188,3 +188,23 @@ def test_the_shipped_campaigns_are_the_papers_protocols():
     loose = campaign.load(here / "loose.toml")
     targets = sorted({p.params.target[1] for p in loose.points})
     assert {p.params.target[0] for p in loose.points} == {"phi_local"} and targets[0] <= 0.3 and targets[-1] >= 0.62
+
+
+def test_point_keys_change_only_with_the_physics():
+    """A LAMMPS point keeps the key it had before phi_local and damping existed (viscous, as then:
+    the old key was the hash of the fields without them); a YADE point under the new local default
+    is another run, with another key."""
+    import hashlib
+    import json
+
+    from granopack.campaign import point_key
+
+    params = GrowthParameters(n=300, phi=0.7, seed=5)
+    old = {k: v for k, v in params.to_dict().items() if k not in ("phi_local", "damping")}
+    analysis, model = {"phi_bins": 60}, {"gaps": ["delta"]}
+    before = hashlib.sha256(json.dumps(["lammps", old, analysis, model], sort_keys=True).encode()).hexdigest()[:16]
+    assert point_key("lammps", resolve(params, "lammps"), analysis, model) == before
+    local = resolve(params, "yade")
+    assert local.damping == "local"
+    assert point_key("yade", local, analysis, model) != point_key("yade", resolve(
+        GrowthParameters(n=300, phi=0.7, seed=5, damping="viscous"), "yade"), analysis, model)
