@@ -49,7 +49,8 @@ __all__ = ["Region", "FrameStats", "FrameInfo", "PooledStats", "Histogram", "Ove
            "analyze", "parse_region", "radius_distribution", "Measured", "SUMMARY_KEYS", "MAX_EMPTY_FRACTION"]
 
 #: The keys of :meth:`PooledStats.summary` (and of ``granopack analyze --json``), in table order.
-SUMMARY_KEYS = ("phi_mean", "phi_var", "s_mean_rs", "s_std_rs", "n_mean", "n_particles", "n_empty", "n_frames")
+SUMMARY_KEYS = ("phi_mean", "phi_var", "phi_global", "s_mean_rs", "s_std_rs", "n_mean", "n_particles", "n_empty",
+                "n_frames")
 
 #: A packing with more than this fraction of its cells empty is refused (unless ``allow_overlaps``).
 MAX_EMPTY_FRACTION = 0.1
@@ -167,6 +168,10 @@ class FrameStats(_Moments):
         Their particle ids and species.
     radii : (K,) float64
         Their radii (length unit of the input).
+    positions : (K, 2) float64
+        Their centres (length unit; folded into the box on periodic axes).
+    cell_areas : (K,) float64
+        Their Laguerre cell areas V_i (length unit squared).
     neighbours : (K,) int64
         Their number of Laguerre neighbours n_i.
     psi6 : (K,) complex128
@@ -181,6 +186,8 @@ class FrameStats(_Moments):
         Particles with an empty cell (hidden by overlapping neighbours), never counted.
     r_small : float
         Smallest radius in the frame (all particles).
+    phi_global : float
+        Φ = Σ π r² / box area over all N disks of the frame, counted or not (dimensionless).
     box : Box
     timestep : int or None
     source : Provenance
@@ -191,6 +198,8 @@ class FrameStats(_Moments):
     ids: np.ndarray
     types: np.ndarray
     radii: np.ndarray
+    positions: np.ndarray
+    cell_areas: np.ndarray
     neighbours: np.ndarray
     psi6: np.ndarray
     gaps: np.ndarray
@@ -199,6 +208,7 @@ class FrameStats(_Moments):
     n_atoms: int
     n_empty: int
     r_small: float
+    phi_global: float
     box: Box
     timestep: int | None = None
     source: Provenance = field(default_factory=Provenance)
@@ -255,8 +265,9 @@ def measure(packing: Packing, *, region: Region | None = None, allow_overlaps: b
     except InputError as exc:
         raise InputError(f"{packing.source.where()}{exc}", key=exc.key) from None
     n = packing.n_particles
+    phi_global = area_fraction(rad, box)
     if not allow_overlaps:
-        _refuse_implausible(packing, int(tess.empty.sum()))
+        _refuse_implausible(packing, phi_global, int(tess.empty.sum()))
     counted = ~tess.empty
     if region is not None:
         counted &= _inside(tess, region.bounds(box))
@@ -281,6 +292,8 @@ def measure(packing: Packing, *, region: Region | None = None, allow_overlaps: b
         ids=readonly(ids[idx]),
         types=readonly(types[idx]),
         radii=readonly(rad[idx]),
+        positions=readonly(pos[idx]),
+        cell_areas=readonly(tess.areas[idx]),
         neighbours=readonly(nb[idx].astype(np.int64)),
         psi6=readonly(psi[idx].astype(np.complex128)),
         gaps=readonly(tess.gaps[keep]),
@@ -289,15 +302,15 @@ def measure(packing: Packing, *, region: Region | None = None, allow_overlaps: b
         n_atoms=n,
         n_empty=int(tess.empty.sum()),
         r_small=float(rad.min()),
+        phi_global=phi_global,
         box=box,
         timestep=packing.timestep,
         source=packing.source,
     )
 
 
-def _refuse_implausible(packing: Packing, n_empty: int) -> None:
-    """Refuse a global area fraction above 1 or too many empty cells: radii that cannot be these disks'."""
-    phi = area_fraction(packing.radii, packing.box)
+def _refuse_implausible(packing: Packing, phi: float, n_empty: int) -> None:
+    """Refuse a global area fraction `phi` above 1 or too many empty cells: radii that cannot be these disks'."""
     if phi > 1.0:
         what = f"the global area fraction is {phi:.4g} > 1"
     elif n_empty > MAX_EMPTY_FRACTION * packing.n_particles:
@@ -390,6 +403,9 @@ class FrameInfo:
     n_atoms, n_empty : int
     r_small : float
         Smallest radius of the frame.
+    phi_global : float
+        Φ = Σ π r² / box area of the frame's disks (NaN when read from a file written before
+        granopack recorded it).
     particles, pairs : (int, int)
         ``[start, stop)`` of this frame's samples in the pooled particle and pair arrays.
     """
@@ -400,6 +416,7 @@ class FrameInfo:
     n_atoms: int
     n_empty: int
     r_small: float
+    phi_global: float
     particles: tuple[int, int]
     pairs: tuple[int, int]
 
@@ -460,6 +477,11 @@ class PooledStats(_Moments):
         Particle id and species of each φ sample.
     phi_radii : (K,) float64
         Radius of each φ sample (length unit).
+    positions : (K, 2) float64
+        Centre of each φ sample (length unit; NaN when read from a file written before
+        granopack stored positions).
+    cell_areas : (K,) float64
+        Laguerre cell area V_i of each φ sample (length unit squared).
     neighbours : (K,) int64
         Neighbour count of each φ sample.
     psi6 : (K,) complex128
@@ -478,6 +500,8 @@ class PooledStats(_Moments):
     phi_ids: np.ndarray
     phi_types: np.ndarray
     phi_radii: np.ndarray
+    positions: np.ndarray
+    cell_areas: np.ndarray
     neighbours: np.ndarray
     psi6: np.ndarray
     gaps: np.ndarray
@@ -515,6 +539,11 @@ class PooledStats(_Moments):
         return sum(f.n_empty for f in self.frames)
 
     @property
+    def phi_global(self) -> float:
+        """Mean over the frames of each frame's global area fraction Φ = Σ π r² / box area."""
+        return _mean([f.phi_global for f in self.frames])
+
+    @property
     def n_pairs(self) -> int:
         """Number of gap samples."""
         return int(self.gaps.size)
@@ -535,13 +564,15 @@ class PooledStats(_Moments):
     def summary(self) -> dict:
         """The ``granopack analyze`` summary: exactly the keys of :data:`SUMMARY_KEYS`.
 
-        ``phi_mean`` φ̄, ``phi_var`` σ², ``s_mean_rs`` s̄ / r_S, ``s_std_rs`` std(s) / r_S,
+        ``phi_mean`` φ̄, ``phi_var`` σ², ``phi_global`` Φ (Σ π r² / box area, the mean over the
+        frames), ``s_mean_rs`` s̄ / r_S, ``s_std_rs`` std(s) / r_S,
         ``n_mean`` n̄, ``n_particles`` pooled φ samples, ``n_empty`` empty cells summed over the
         frames (never counted), ``n_frames`` frames. NaN where there is nothing to average.
         """
         return {
             "phi_mean": self.phi_mean,
             "phi_var": self.phi_var,
+            "phi_global": self.phi_global,
             "s_mean_rs": self.s_mean_rs,
             "s_std_rs": self.s_std_rs,
             "n_mean": self.n_mean,
@@ -599,9 +630,10 @@ class PooledStats(_Moments):
         c, d = info.pairs
         return FrameStats(
             phi=self.phi[a:b], ids=self.phi_ids[a:b], types=self.phi_types[a:b], radii=self.phi_radii[a:b],
-            neighbours=self.neighbours[a:b], psi6=self.psi6[a:b], gaps=self.gaps[c:d],
+            positions=self.positions[a:b], cell_areas=self.cell_areas[a:b], neighbours=self.neighbours[a:b], psi6=self.psi6[a:b], gaps=self.gaps[c:d],
             gap_ids=self.gap_ids[c:d], gap_types=self.gap_types[c:d], n_atoms=info.n_atoms,
-            n_empty=info.n_empty, r_small=info.r_small, box=info.box, timestep=info.timestep,
+            n_empty=info.n_empty, r_small=info.r_small, phi_global=info.phi_global, box=info.box,
+            timestep=info.timestep,
             source=info.source,
         )
 
@@ -638,7 +670,8 @@ def pool(frames: Iterable[FrameStats]) -> PooledStats:
     InputError
         If `frames` is empty.
     """
-    names = ("phi", "ids", "types", "radii", "neighbours", "psi6", "gaps", "gap_ids", "gap_types")
+    names = ("phi", "ids", "types", "radii", "positions", "cell_areas", "neighbours", "psi6", "gaps", "gap_ids",
+             "gap_types")
     parts: dict[str, list] = {k: [] for k in names}
     infos, k0, p0 = [], 0, 0
     units = set()
@@ -649,7 +682,8 @@ def pool(frames: Iterable[FrameStats]) -> PooledStats:
             parts[k].append(getattr(f, k))
         k1, p1 = k0 + f.phi.size, p0 + f.gaps.size
         infos.append(FrameInfo(source=f.source, timestep=f.timestep, box=f.box, n_atoms=f.n_atoms,
-                               n_empty=f.n_empty, r_small=f.r_small, particles=(k0, k1), pairs=(p0, p1)))
+                               n_empty=f.n_empty, r_small=f.r_small, phi_global=f.phi_global, particles=(k0, k1),
+                               pairs=(p0, p1)))
         units.add(f.source.length_unit)
         k0, p0 = k1, p1
     if not infos:
@@ -660,6 +694,7 @@ def pool(frames: Iterable[FrameStats]) -> PooledStats:
 
     return PooledStats(
         phi=cat("phi"), phi_ids=cat("ids"), phi_types=cat("types"), phi_radii=cat("radii"),
+        positions=readonly(np.concatenate(parts["positions"]).reshape(-1, 2)), cell_areas=cat("cell_areas"),
         neighbours=cat("neighbours"), psi6=cat("psi6"), gaps=cat("gaps"),
         gap_ids=readonly(np.concatenate(parts["gap_ids"]).reshape(-1, 2)),
         gap_types=readonly(np.concatenate(parts["gap_types"]).reshape(-1, 2)),

@@ -29,8 +29,10 @@ __all__ = ["FORMAT", "SCHEMA_VERSION", "Analysis", "Run", "write_analysis", "rea
 
 #: Value of the root attribute ``format``.
 FORMAT = "granopack-analysis"
-#: Schema version written (readers accept this one and older).
-SCHEMA_VERSION = 1
+#: Schema version written (readers accept this one and older). Version 2 added the particles'
+#: ``position`` and ``cell_area``, the frames' ``phi_global`` and ``index``, and names the frame
+#: groups by their frame in the dump (version 1: by analysis order).
+SCHEMA_VERSION = 2
 
 UNKNOWN_UNIT = "unknown"
 
@@ -40,6 +42,8 @@ _PARTICLE_SETS = (
     ("id", "phi_ids", "1", "particle id"),
     ("type", "phi_types", "1", "species (atom type)"),
     ("radius", "phi_radii", "length", "disk radius"),
+    ("position", "positions", "length", "disk centre (x, y), folded into the box on periodic axes"),
+    ("cell_area", "cell_areas", "area", "Laguerre cell area V (the phi of the row is pi r^2 / V)"),
     ("neighbours", "neighbours", "1", "number of Laguerre neighbours"),
     ("psi6", "psi6", "1", "hexatic order (1/n) sum_j exp(6 i theta_ij)"),
 )
@@ -142,7 +146,39 @@ def write_analysis(path, pooled: PooledStats, *, parameters: dict | None = None,
 
 
 def _unit(kind: str, length_unit: str | None) -> str:
-    return "1" if kind == "1" else (length_unit or UNKNOWN_UNIT)
+    """The ``unit`` attribute of a dataset of `kind` ``'1'``, ``'length'`` or ``'area'``."""
+    if kind == "1":
+        return "1"
+    if length_unit is None:
+        return UNKNOWN_UNIT
+    return length_unit + "^2" if kind == "area" else length_unit
+
+
+#: Particle datasets a version-1 file lacks: how to fill them when reading it, from the run's
+#: ``particles`` group.
+_FALLBACKS = {
+    "position": lambda p: np.full((p["phi"].shape[0], 2), np.nan),
+    "cell_area": lambda p: np.pi * p["radius"][()] ** 2 / p["phi"][()],
+}
+
+
+def frame_group_names(frames) -> list[str]:
+    """Names of a run's frame groups: the frame's index in its file (``000007``), or its place in
+    the run when the source has none; a frame analysed again (the same file given twice in a row)
+    gets ``.1``, ``.2``, ...
+
+    Parameters
+    ----------
+    frames : sequence of FrameInfo
+        The run's frames, in analysis order.
+    """
+    names, seen = [], {}
+    for k, f in enumerate(frames):
+        base = f"{k if f.source.frame is None else int(f.source.frame):06d}"
+        repeat = seen.get(base, 0)
+        seen[base] = repeat + 1
+        names.append(base if repeat == 0 else f"{base}.{repeat}")
+    return names
 
 
 def _write(h5, pooled: PooledStats, params_json: str, hashes: dict) -> None:
@@ -183,9 +219,11 @@ def _write(h5, pooled: PooledStats, params_json: str, hashes: dict) -> None:
                 ds.attrs["unit"] = _unit(kind, src.length_unit)
                 ds.attrs["description"] = desc
         frames = g.create_group("frames")
-        for k in members:
-            f = pooled.frames[k]
-            fg = frames.create_group(f"{k - members[0]:06d}")
+        infos = [pooled.frames[k] for k in members]
+        for index, (f, name) in enumerate(zip(infos, frame_group_names(infos))):
+            fg = frames.create_group(name)
+            fg.attrs["index"] = index
+            fg.attrs["phi_global"] = f.phi_global
             fg.attrs["frame"] = -1 if f.source.frame is None else int(f.source.frame)
             fg.attrs["timestep"] = -1 if f.timestep is None else int(f.timestep)
             fg.attrs["has_timestep"] = f.timestep is not None
@@ -266,9 +304,13 @@ def _analysis_in(h5, name: str) -> Analysis:
                             format=fmt))
             for group, sets in (("particles", _PARTICLE_SETS), ("pairs", _PAIR_SETS)):
                 for fname, attr, _, _ in sets:
-                    arrays[attr].append(g[group][fname][()])
-            for fname in sorted(g["frames"]):
-                a = g["frames"][fname].attrs
+                    if fname not in g[group] and fname in _FALLBACKS:
+                        arrays[attr].append(_FALLBACKS[fname](g[group]))
+                    else:
+                        arrays[attr].append(g[group][fname][()])
+            # analysis order: the 'index' attribute (version 1: the names were that order)
+            for fg in sorted(g["frames"].values(), key=lambda fg: int(fg.attrs.get("index", -1))):
+                a = fg.attrs
                 ts = int(a["timestep"]) if bool(a["has_timestep"]) else None
                 source = Provenance(file=src_file, format=fmt, frame=None if int(a["frame"]) < 0 else int(a["frame"]),
                                     timestep=ts, line=int(a["line"]) or None, length_unit=unit)
@@ -277,6 +319,7 @@ def _analysis_in(h5, name: str) -> Analysis:
                 pk, pp = a["particles"], a["pairs"]
                 infos.append(FrameInfo(source=source, timestep=ts, box=box, n_atoms=int(a["n_atoms"]),
                                        n_empty=int(a["n_empty"]), r_small=float(a["r_small"]),
+                                       phi_global=float(a.get("phi_global", math.nan)),
                                        particles=(int(pk[0]) + k_off, int(pk[1]) + k_off),
                                        pairs=(int(pp[0]) + p_off, int(pp[1]) + p_off)))
             k_off += g["particles"]["phi"].shape[0]
@@ -299,7 +342,7 @@ def _analysis_in(h5, name: str) -> Analysis:
 
     pooled = PooledStats(
         phi=cat("phi"), phi_ids=cat("phi_ids"), phi_types=cat("phi_types"), phi_radii=cat("phi_radii"),
-        neighbours=cat("neighbours"), psi6=cat("psi6"), gaps=cat("gaps"), gap_ids=cat("gap_ids", 2),
+        positions=cat("positions", 2), cell_areas=cat("cell_areas"), neighbours=cat("neighbours"), psi6=cat("psi6"), gaps=cat("gaps"), gap_ids=cat("gap_ids", 2),
         gap_types=cat("gap_types", 2), frames=tuple(infos), length_unit=None if unit == UNKNOWN_UNIT else unit,
     )
     return Analysis(pooled=pooled, runs=tuple(runs), parameters=parameters, granopack_version=version,
@@ -361,6 +404,7 @@ def summary_of(path) -> dict:
         if "n_empty" not in out:  # files written before the summary held it: every frame group has it
             out["n_empty"] = sum(int(f.attrs["n_empty"]) for run in h5["runs"].values()
                                  for f in run["frames"].values())
+        out.setdefault("phi_global", math.nan)  # version-1 files: the radii of uncounted disks are not stored
         return {k: out[k] for k in SUMMARY_KEYS + ("r_small", "length_unit")}
 
 

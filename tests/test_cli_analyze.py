@@ -20,7 +20,7 @@ from granopack.cli import main
 from granopack.store import read_analysis, read_gaps
 
 GRANOPACK = Path(sys.executable).with_name("granopack")
-KEYS = {"phi_mean", "phi_var", "s_mean_rs", "s_std_rs", "n_mean", "n_particles", "n_empty", "n_frames"}
+KEYS = {"phi_mean", "phi_var", "phi_global", "s_mean_rs", "s_std_rs", "n_mean", "n_particles", "n_empty", "n_frames"}
 
 
 def hex_dump(path, gaps=(0.0, 0.3), nx=6, ny=6, radius=1.0):
@@ -61,7 +61,8 @@ def test_table_output(tmp_path, capsys):
     assert main(["analyze", str(dump)]) == 0
     out, _ = capsys.readouterr()
     lines = out.splitlines()
-    assert [ln.split()[0] for ln in lines] == ["phi_mean", "phi_var", "s_mean", "s_std", "n_mean", "particles", "empty", "frames"]
+    assert [ln.split()[0] for ln in lines] == ["phi_mean", "phi_var", "phi_global", "s_mean", "s_std", "n_mean", "particles",
+                                               "empty", "frames"]
     assert float(lines[0].split()[-1]) == pytest.approx(math.pi / math.sqrt(12), rel=1e-5)
     assert lines[-3].split()[-1] == "36" and lines[-2].split()[-1] == "0" and lines[-1].split()[-1] == "1"
 
@@ -129,7 +130,7 @@ def test_truncated_frame_warns_in_one_line_and_json_stays_clean(capsys):
 @pytest.mark.parametrize("argv, message", [
     (["missing.dump"], "granopack analyze: error: missing.dump: no such file"),
     ([str(SQUARE4), "--frames", "a:b"], "argument --frames: frames 'a:b'; expected integers"),
-    ([str(SQUARE4), "--frames", "10:"], "no complete frames selected (--frames 10::) in"),
+    ([str(SQUARE4), "--frames", "10:"], f"{SQUARE4} has 3 complete frames (0 to 2); --frames 10: selects none of them"),
     ([str(SQUARE4), "--region", "inner=2"], "argument --region: region 'inner=2': the fraction must be in (0, 1]"),
     ([str(SQUARE4), "--radius-map", "1:2"], "argument --radius-map: radius map '1:2'; expected TYPE=RADIUS"),
     ([str(SQUARE4), "--radius-map", "1=1", "--radius-column", "radius"], "not allowed with argument"),

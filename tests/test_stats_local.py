@@ -67,8 +67,10 @@ def test_pooled_statistics_are_over_samples_not_means_of_frames():
     m_a, m_b = 3 * 36, 2 * 16  # pairs
     assert p.s_mean_rs == pytest.approx(m_b / (m_a + m_b), rel=1e-12)
     assert p.n_mean == pytest.approx((36 * 6 + 16 * 4) / 52)
+    assert p.phi_global == pytest.approx((HEX_PHI + phi_b) / 2, rel=1e-13)  # Φ: the mean of the frames' own
     assert p.summary() == {
-        "phi_mean": p.phi_mean, "phi_var": p.phi_var, "s_mean_rs": p.s_mean_rs, "s_std_rs": p.s_std_rs,
+        "phi_mean": p.phi_mean, "phi_var": p.phi_var, "phi_global": p.phi_global, "s_mean_rs": p.s_mean_rs,
+        "s_std_rs": p.s_std_rs,
         "n_mean": p.n_mean, "n_particles": 52, "n_empty": 0, "n_frames": 2,
     }
     assert tuple(p.summary()) == SUMMARY_KEYS

@@ -66,7 +66,7 @@ def test_schema_units_and_provenance(tmp_path):
     out = tmp_path / "s.h5"
     write_analysis(out, analyze(frames))
     with h5py.File(out) as h5:
-        assert h5.attrs["format"] == FORMAT and h5.attrs["schema_version"] == 1 and h5.attrs["complete"]
+        assert h5.attrs["format"] == FORMAT and h5.attrs["schema_version"] == 2 and h5.attrs["complete"]
         run = h5["runs/0000"]
         assert run.attrs["source_sha256"] == hashlib.sha256(SQUARE4.read_bytes()).hexdigest()
         assert run.attrs["source_bytes"] == SQUARE4.stat().st_size

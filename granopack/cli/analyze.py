@@ -8,16 +8,19 @@ import sys
 import warnings
 
 from ..errors import InputError
-from ..io import format_names, formats, options, read_packings
-from ..io.frames import frames_text
+from ..io import count_frames, format_names, formats, options, read_packings
+from ..io.frames import frames_text, selection_note
 from ..io.registry import options_json
 from ..stats import analyze, parse_region
+from ..io.export import write_lammps_dump
+from ..perframe import export_frames, frame_rows, pooling_warnings
 from ._common import add_json_flag, number, print_json, print_table
 
 #: Table labels of the summary keys, in order.
 LABELS = {
     "phi_mean": "phi_mean (φ̄)",
     "phi_var": "phi_var (σ²)",
+    "phi_global": "phi_global (Φ)",
     "s_mean_rs": "s_mean / r_S",
     "s_std_rs": "s_std / r_S",
     "n_mean": "n_mean (n̄)",
@@ -35,14 +38,25 @@ def add_parser(sub) -> None:
         help=f"measure local area fractions and gaps of packings in {listed}",
         description=f"Read packings frame by frame ({'; '.join(kinds)}; optionally gzip-compressed), build their "
         "Laguerre tessellations and pool phi_i = pi r_i^2 / V_i, the edge-to-edge gaps s and the neighbour counts "
-        "over all frames of all files. Prints phi_mean, phi_var (population variance), s_mean/r_S, s_std/r_S "
+        "over all frames of all files. Prints phi_mean, phi_var (population variance), phi_global (the global "
+        "area fraction sum(pi r^2) / box area, mean over the frames), s_mean/r_S, s_std/r_S "
         "(r_S the smallest radius), n_mean, the particles counted, the empty cells (disks hidden by "
         "overlapping neighbours, never counted) and the frames. A packing whose global area fraction exceeds 1, "
         "or with more than 10%% of its cells empty, is refused (exit 2) unless --allow-overlaps; any phi_i > 1 "
-        "gives one warning line with the count.",
+        "gives one warning line with the count. Every frame is pooled; a warning line says when a pooled frame "
+        "is a perfect lattice or its phi_mean is far from the other frames' (--per-frame shows the series). "
+        "--frames selecting none of a file's frames is an error naming how many it has; selecting fewer than "
+        "it asks for is a warning.",
     )
     p.add_argument("inputs", nargs="+", metavar="DUMP", help="input files, analysed in the order given")
     p.add_argument("-o", "--output", metavar="OUT.h5", help="write every sample to an HDF5 analysis file (docs/hdf5.md)")
+    p.add_argument("--per-frame", action="store_true",
+                   help="also show each frame's phi_mean, phi_var, phi_global and particles (--json: a list 'frames' "
+                   "of {frame, timestep, phi_mean, phi_var, phi_global, n_particles}; frame = its index in its file)")
+    p.add_argument("--export", metavar="OUT.dump",
+                   help="write a LAMMPS dump for OVITO: every analysed frame, its particles' id type x y z radius and "
+                   "phi, cell_area, n_neighbours, psi6 (|psi6_i|; nan where a particle was not counted); OUT.dump.gz "
+                   "is gzip-compressed")
     p.add_argument("--region", metavar="inner=FRACTION", type=_typed(parse_region),
                    help="count only particles whose whole cell lies in the central FRACTION of the box area "
                    "(the paper keeps inner=0.2 of its bounded packings; default: every particle)")
@@ -131,12 +145,10 @@ def run(args: argparse.Namespace) -> int:
             raise InputError(f"{name}: no such file")
         if os.path.isdir(name):
             raise InputError(f"{name} is a directory; expected a dump file")
-    if args.output is not None:
-        folder = os.path.dirname(os.path.abspath(args.output))
-        if os.path.isdir(args.output):
-            raise InputError(f"-o {args.output} is a directory; expected an output file name like out.h5")
-        if not os.path.isdir(folder):
-            raise InputError(f"-o {args.output}: folder {folder} does not exist")
+    _check_output("-o", args.output, "out.h5", args.inputs)
+    _check_output("--export", args.export, "out.dump", args.inputs)
+    if args.export is not None and args.output is not None and os.path.abspath(args.export) == os.path.abspath(args.output):
+        raise InputError(f"--export {args.export} is also the -o file; expected two different files")
     if args.plot is not None:
         _check_plot_folder(args.plot)
     hashes = {}
@@ -150,6 +162,12 @@ def run(args: argparse.Namespace) -> int:
             yield from read_packings(name, format=args.format, **_reader_options(args))
 
     with _caught_warnings() as caught:
+        if args.frames != slice(None):  # say what a selection past the end of a file selects, before any work
+            for name in args.inputs:
+                n = count_frames(name, format=args.format, **_reader_options(args))
+                note = selection_note(args.frames, n, name, flag="--frames")
+                if note is not None:
+                    caught.append(note)
         try:
             pooled = analyze(packings(), region=args.region, jobs=args.jobs, progress=sys.stderr.isatty(),
                              allow_overlaps=args.allow_overlaps)
@@ -159,10 +177,14 @@ def run(args: argparse.Namespace) -> int:
                 why = f": {'; '.join(caught)}" if caught else ""  # a truncated only frame: say so, on the one line
                 raise InputError(f"no complete frames selected{selected} in {', '.join(args.inputs)}{why}") from None
             raise
-    for message in caught:
-        print(f"granopack analyze: warning: {message}", file=sys.stderr)
     if pooled.n_particles == 0:
         raise InputError("no particle was counted: every cell lies outside the --region (or is empty)")
+    if args.export is not None:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # the second reading warns of what the first did
+            write_lammps_dump(args.export, export_frames(packings(), pooled))
+    for message in dict.fromkeys(caught + pooling_warnings(pooled)):
+        print(f"granopack analyze: warning: {message}", file=sys.stderr)
     summary = pooled.summary()
     if args.output is not None:
         from ..store import write_analysis
@@ -173,11 +195,46 @@ def run(args: argparse.Namespace) -> int:
         write_analysis(args.output, pooled, parameters=parameters, hashes=hashes)
     if args.plot is not None:
         write_plots(pooled, args.plot, bins=args.bins)
+    rows = frame_rows(pooled) if args.per_frame else None
     if args.json:
-        print_json(summary)
+        print_json(summary if rows is None else {**summary, "frames": rows})
     else:
         print_table([(LABELS[k], v) for k, v in summary.items()], file=sys.stdout)
+        if rows is not None:
+            _print_series(rows, several=len(args.inputs) > 1, files=[f.source.file for f in pooled.frames])
     return 0
+
+
+def _check_output(flag: str, path: str | None, example: str, inputs) -> None:
+    """An output file: not a folder, its folder exists, not one of the inputs."""
+    if path is None:
+        return
+    folder = os.path.dirname(os.path.abspath(path))
+    if os.path.isdir(path):
+        raise InputError(f"{flag} {path} is a directory; expected an output file name like {example}")
+    if not os.path.isdir(folder):
+        raise InputError(f"{flag} {path}: folder {folder} does not exist")
+    for name in inputs:
+        if os.path.exists(path) and os.path.samefile(path, name):
+            raise InputError(f"{flag} {path} is the input {name}; expected a new file name like {example}")
+
+
+#: Columns of the --per-frame table: (header, row key).
+_SERIES = (("frame", "frame"), ("timestep", "timestep"), ("phi_mean", "phi_mean"), ("phi_var", "phi_var"),
+           ("phi_global", "phi_global"), ("particles", "n_particles"))
+
+
+def _print_series(rows: list[dict], *, several: bool, files: list) -> None:
+    """The per-frame table (with the file of each frame when several were given)."""
+    def cell(v):
+        return "-" if v is None else f"{v:.6g}" if isinstance(v, float) else str(v)
+
+    header = [h for h, _ in _SERIES] + (["file"] if several else [])
+    table = [[cell(r[k]) for _, k in _SERIES] + ([str(f)] if several else []) for r, f in zip(rows, files)]
+    widths = [max(len(c) for c in col) for col in zip(header, *table)]
+    print()
+    for line in [header, *table]:
+        print("  ".join(c.rjust(w) if i < len(_SERIES) else c for i, (c, w) in enumerate(zip(line, widths))).rstrip())
 
 
 def write_plots(pooled, folder: str, *, bins: int = 50) -> list[str]:

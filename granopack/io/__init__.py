@@ -18,7 +18,8 @@ from .frames import parse_frames
 from .lammps import TruncatedFrameWarning, parse_radius_map, read_lammps_dump
 from .packing import Packing, Provenance
 from .plain import read_plain
-from .registry import Format, Option, detect_format, format_names, formats, options, read_packings, register
+from .registry import (Format, Option, count_frames, detect_format, format_names, formats, options, read_packings,
+                       register)
 from .yade import read_yade_text
 
 __all__ = [
@@ -29,6 +30,7 @@ __all__ = [
     "read_yade_text",
     "read_plain",
     "read_packings",
+    "count_frames",
     "detect_format",
     "parse_frames",
     "parse_radius_map",

@@ -7,7 +7,7 @@ import numpy as np
 
 from ..errors import InputError
 
-__all__ = ["FrameSelection", "frames_text", "parse_frames", "selected"]
+__all__ = ["FrameSelection", "frames_text", "parse_frames", "selected", "expected_count", "selection_note"]
 
 
 class FrameSelection:
@@ -103,3 +103,62 @@ def frames_text(sl: slice) -> str:
 def _one(k: int) -> slice:
     """The slice selecting frame k alone (k = -1: the last)."""
     return slice(k, k + 1) if k != -1 else slice(-1, None)
+
+
+def expected_count(sl: slice) -> int | None:
+    """How many frames `sl` asks for whatever the file's length (``'5:10'`` 5, ``'-3:'`` 3, ``'7'``
+    1), or None when that depends on the length (``'2:'``, ``'2:-1'``, a negative step)."""
+    start, stop, step = sl.start, sl.stop, sl.step or 1
+    if step < 0:
+        return None
+    start = 0 if start is None else start
+    if stop is None:
+        return len(range(start, 0, step)) if start < 0 else None
+    if (start < 0) != (stop < 0):
+        return None
+    return len(range(start, stop, step))
+
+
+def _shown(sl: slice) -> str:
+    """The selection as a user would have typed it (``'7'`` for frame 7 alone)."""
+    start = sl.start
+    if isinstance(start, int) and sl.step is None and sl == _one(start):
+        return str(start)
+    return frames_text(sl) if sl.step is not None else frames_text(sl)[:-1]
+
+
+def selection_note(sl: slice, n_frames: int, name: str, *, flag: str = "frames") -> str | None:
+    """Say what a selection that reaches past the end of a file selects.
+
+    Parameters
+    ----------
+    sl : slice
+        The selection.
+    n_frames : int
+        Complete frames in the file.
+    name : str
+        The file, for the message.
+    flag : str
+        How the selection is called in the message (``'--frames'`` on the command line).
+
+    Returns
+    -------
+    str or None
+        A warning text when it selects fewer frames than it asks for (``'5:10'`` of 7 frames
+        selects 5 and 6), else None.
+
+    Raises
+    ------
+    InputError
+        When it selects none of the file's frames.
+    """
+    got = len(range(n_frames)[sl])
+    have = f"{name} has {n_frames} complete frame{'' if n_frames == 1 else 's'}"
+    if n_frames:
+        have += f" (0 to {n_frames - 1})" if n_frames > 1 else " (0)"
+    if got == 0:
+        raise InputError(f"{have}; {flag} {_shown(sl)} selects none of them", key="frames")
+    want = expected_count(sl)
+    if want is not None and got < want:
+        return f"{have}; {flag} {_shown(sl)} asks for {want} and selects {got}"
+    return None

@@ -24,7 +24,7 @@ from .packing import Packing
 from .text import Lines
 
 __all__ = ["Format", "Option", "register", "formats", "format_names", "options", "options_json", "detect_format",
-           "read_packings"]
+           "read_packings", "count_frames"]
 
 _NAME = Alphabet("lowercase letters, digits and -", r"a-z0-9\-", "a-z", 32)
 
@@ -216,3 +216,14 @@ def read_packings(path, *, format: str = "auto", frames: slice | int = slice(Non
         said = "/".join(group) + " apply" if len(group) > 1 else f"{name}={value!r} applies"
         raise InputError(f"{os.fspath(path)} is a {fmt.name} file: {said} to {where} only", key=name)
     return fmt.read(path, frames=frames, length_unit=length_unit, **mine)
+
+
+def count_frames(path, *, format: str = "auto", **kwargs: Any) -> int:
+    """The number of complete frames of a file (as :func:`read_packings` reads it, same options).
+
+    One pass counts the frames without parsing them, then the last one is read (any format
+    that reads negative selections counts this way).
+    """
+    kwargs.pop("frames", None)
+    last = list(read_packings(path, format=format, frames=-1, **kwargs))
+    return 0 if not last else (last[0].source.frame or 0) + 1

@@ -1,0 +1,141 @@
+"""Writing packings back out as a LAMMPS text dump, with per-particle columns added (for OVITO).
+
+The file follows LAMMPS' ``dump custom`` text layout, frame after frame::
+
+    ITEM: TIMESTEP
+    100
+    ITEM: NUMBER OF ATOMS
+    4
+    ITEM: BOX BOUNDS pp ff pp
+    0 4
+    0 4
+    -0.5 0.5
+    ITEM: ATOMS id type x y z radius phi cell_area n_neighbours psi6
+    1 1 1 1 0 0.5 0.785... 1 4 1
+    ...
+
+The timestep is the packing's (its frame index in its file when the source has none).
+``id type x y z radius`` are the particle columns granopack read (positions unscaled, folded
+into the box on periodic axes, z = 0; the z bounds are ±(largest radius), periodic). The
+boundary flags are ``pp`` on a periodic axis and ``ff`` on a bounded one. ``ITEM: UNITS`` is
+written when the length unit has one LAMMPS unit style (``sigma`` -> ``lj``, ``m`` -> ``si``,
+``cm`` -> ``cgs``, ``bohr`` -> ``electron``, ``um`` -> ``micro``, ``nm`` -> ``nano``) and left out
+otherwise (``angstrom`` is both ``real`` and ``metal``; ``mm`` is no LAMMPS style). Numbers are
+written in the shortest form that reads back to the same float64; a value that does not exist
+(a particle not counted) is ``nan``. OVITO's LAMMPS dump reader maps ``id``, ``type``, ``x``,
+``y``, ``z`` and ``radius`` to its standard properties and every other column to a property of
+that name; granopack's own reader reads the file back (the extra columns are ignored).
+"""
+from __future__ import annotations
+
+import gzip
+import os
+import re
+from typing import Iterable, Mapping
+
+import numpy as np
+
+from .._files import atomic_file
+from ..errors import InputError
+from .lammps import LAMMPS_LENGTH_UNITS
+from .packing import Packing
+
+__all__ = ["write_lammps_dump", "BASE_COLUMNS"]
+
+#: The particle columns every exported frame starts with.
+BASE_COLUMNS = ("id", "type", "x", "y", "z", "radius")
+
+#: Length unit -> the one LAMMPS unit style that has it (units shared by two styles are left out).
+_STYLE_OF_UNIT = {unit: style for style, unit in LAMMPS_LENGTH_UNITS.items()
+                  if list(LAMMPS_LENGTH_UNITS.values()).count(unit) == 1}
+
+_COLUMN_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_\[\]]*")
+
+
+def write_lammps_dump(path, frames: Iterable[tuple[Packing, Mapping[str, np.ndarray]]]) -> int:
+    """Write packings and per-particle values as a LAMMPS text dump, atomically.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The output file; its folder must exist. A name ending in ``.gz`` is gzip-compressed.
+        An existing file is replaced only once the new one is complete.
+    frames : iterable of (Packing, mapping of str to (N,) array_like)
+        Each packing with its extra columns: name -> one value per particle, in the packing's
+        (id) order. Names are LAMMPS column names (letters, digits, ``_``, not one of
+        :data:`BASE_COLUMNS`); every frame must have the same names.
+
+    Returns
+    -------
+    int
+        Number of frames written.
+
+    Raises
+    ------
+    InputError
+        For a folder that does not exist, a path that is a folder, a bad column name or shape,
+        columns that change between frames, no frame, or a disk that refuses the write.
+    """
+    name = os.fspath(path)
+    opener = gzip.open if name.endswith(".gz") else open
+    count, names = 0, None
+    with atomic_file(name) as tmp:
+        with opener(tmp, "wt", encoding="ascii", newline="\n") as fh:
+            for packing, columns in frames:
+                if names is None:
+                    names = _check_names(list(columns))
+                elif list(columns) != names:
+                    raise InputError(f"export frame {count}: columns {', '.join(columns)} differ from the first "
+                                     f"frame's {', '.join(names)}")
+                fh.write(_frame_text(packing, columns))
+                count += 1
+        if count == 0:
+            raise InputError(f"{name}: no frame to export")
+    return count
+
+
+def _check_names(names: list[str]) -> list[str]:
+    for col in names:
+        if not isinstance(col, str) or not _COLUMN_NAME.fullmatch(col) or col in BASE_COLUMNS:
+            raise InputError(f"export column {col!r} must be a LAMMPS column name (letters, digits, _) other "
+                             f"than {', '.join(BASE_COLUMNS)}")
+    return names
+
+
+def _frame_text(packing: Packing, columns: Mapping[str, np.ndarray]) -> str:
+    """One frame of the dump: header and one line per particle."""
+    n = packing.n_particles
+    box = packing.box
+    flags = " ".join("pp" if p else "ff" for p in box.periodic) + " pp"
+    zhalf = float(packing.radii.max())
+    step = packing.timestep if packing.timestep is not None else (packing.source.frame or 0)
+    header = [f"ITEM: TIMESTEP\n{step}\n"]
+    style = _STYLE_OF_UNIT.get(packing.source.length_unit)
+    if style is not None:
+        header.append(f"ITEM: UNITS\n{style}\n")
+    header.append(f"ITEM: NUMBER OF ATOMS\n{n}\nITEM: BOX BOUNDS {flags}\n")
+    for lo, hi in zip(box.lo, box.hi):
+        header.append(f"{_num(lo)} {_num(hi)}\n")
+    header.append(f"{_num(-zhalf)} {_num(zhalf)}\n")
+    header.append("ITEM: ATOMS " + " ".join(BASE_COLUMNS + tuple(columns)) + "\n")
+    cols = [packing.ids.astype(str), packing.types.astype(str), _floats(packing.positions[:, 0]),
+            _floats(packing.positions[:, 1]), np.full(n, "0"), _floats(packing.radii)]
+    for col, values in columns.items():
+        arr = np.asarray(values)
+        if arr.shape != (n,) or arr.dtype.kind not in "iuf":
+            raise InputError(f"export column {col!r} must hold one number per particle ({n},), got "
+                             f"shape {arr.shape} of {arr.dtype}")
+        cols.append(arr.astype(str) if arr.dtype.kind in "iu" else _floats(arr))
+    lines = cols[0]
+    for c in cols[1:]:
+        lines = np.char.add(np.char.add(lines, " "), c)
+    return "".join(header) + "\n".join(lines.tolist()) + "\n"
+
+
+def _floats(values) -> np.ndarray:
+    """float64 values as their shortest round-trip text (``nan``, ``inf`` as such)."""
+    return np.asarray(values, dtype=np.float64).astype(str)
+
+
+def _num(value: float) -> str:
+    return repr(float(value))

@@ -1,0 +1,170 @@
+"""The per-frame view of a pooled analysis: the series of φ̄, σ², Φ, checks on what was pooled,
+and the per-particle columns that ``granopack analyze --export`` writes.
+
+Pooling (:func:`granopack.stats.pool`) treats every frame as a sample of one ensemble. Two
+checks say when that is doubtful, from the per-frame numbers alone:
+
+- a *perfect lattice* pooled with frames that are not (an initial configuration left in the
+  dump): every φ_i of the frame equal to within 1e-9 relative;
+- a frame whose φ̄ is *far from the others'*: with three or more frames, farther from the
+  median of the frames' φ̄ than both :data:`FAR_MIN` and :data:`FAR_SE` standard errors of a
+  frame's φ̄ (the median over the frames of σ_k / √K_k, σ_k the spread of the K_k φ_i of frame
+  k). Frames of one stationary ensemble differ in φ̄ by about one standard error, so this fires
+  on frames of different packings (a compression dumped along the way, a lattice), not on
+  the frames of one packing moving.
+
+Neither changes what is pooled: they are warnings for the user, who selects frames with
+``--frames``.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .errors import InputError
+from .io import Packing
+from .stats import FrameStats, PooledStats
+
+__all__ = ["frame_rows", "pooling_warnings", "export_columns", "export_frames", "EXPORT_COLUMNS",
+           "LATTICE_RTOL", "FAR_SE", "FAR_MIN"]
+
+#: A frame is a perfect lattice when its φ_i spread (max − min) is below this times their mean.
+LATTICE_RTOL = 1e-9
+
+#: A far frame's φ̄ is more than this many standard errors of a frame's φ̄ from the median ...
+FAR_SE = 10.0
+#: ... and more than this (φ̄ of the packings of the paper span 0.80 to 0.85).
+FAR_MIN = 0.02
+
+#: The columns ``--export`` adds to each particle's line, in order.
+EXPORT_COLUMNS = ("phi", "cell_area", "n_neighbours", "psi6")
+
+
+def frame_rows(pooled: PooledStats) -> list[dict]:
+    """One row per pooled frame, in analysis order (``granopack analyze --per-frame``).
+
+    Returns
+    -------
+    list of dict
+        ``frame`` (0-based index of the frame in its file, None if the source has none),
+        ``timestep`` (the engine step, None if none), ``phi_mean`` φ̄ and ``phi_var`` σ² of the
+        frame's counted φ_i, ``phi_global`` Φ = Σ π r² / box area of all its disks,
+        ``n_particles`` its counted particles. NaN where there is nothing to average.
+    """
+    rows = []
+    for k, info in enumerate(pooled.frames):
+        f = pooled.frame(k)
+        rows.append({"frame": info.source.frame, "timestep": info.timestep, "phi_mean": f.phi_mean,
+                     "phi_var": f.phi_var, "phi_global": f.phi_global, "n_particles": f.n_counted})
+    return rows
+
+
+def _label(info) -> str:
+    src = info.source
+    where = f"frame {src.frame}" if src.frame is not None else "a frame"
+    if info.timestep is not None:
+        where += f" (timestep {info.timestep})"
+    return where + (f" of {src.file}" if src.file else "")
+
+
+def _is_lattice(phi: np.ndarray) -> bool:
+    return phi.size >= 2 and float(np.ptp(phi)) <= LATTICE_RTOL * float(np.mean(phi))
+
+
+def pooling_warnings(pooled: PooledStats) -> list[str]:
+    """Lines telling that some pooled frames look like other packings (see the module doc).
+
+    Returns
+    -------
+    list of str
+        At most two lines (one for lattices, one for far frames), empty when pooling looks sound.
+    """
+    n = pooled.n_frames
+    if n < 2:
+        return []
+    frames = [pooled.frame(k) for k in range(n)]
+    lattice = [_is_lattice(f.phi) for f in frames]
+    out = []
+    if any(lattice) and not all(lattice):
+        hit = [k for k in range(n) if lattice[k]]
+        shown = "; ".join(f"{_label(pooled.frames[k])}, every phi_i = {frames[k].phi_mean:.4g}" for k in hit[:3])
+        more = f" and {len(hit) - 3} more" if len(hit) > 3 else ""
+        out.append(f"{len(hit)} of {n} pooled frames {'is a' if len(hit) == 1 else 'are'} perfect "
+                   f"lattice{'' if len(hit) == 1 else 's'} ({shown}{more}), pooled with frames that are not; if "
+                   "it is the initial configuration, leave it out with --frames (see --per-frame)")
+    means = np.array([f.phi_mean for f in frames])
+    errors = [math.sqrt(f.phi_var / f.n_counted) for f in frames if f.n_counted >= 2]
+    if n >= 3 and errors and np.all(np.isfinite(means)):
+        limit = max(FAR_SE * float(np.median(errors)), FAR_MIN)
+        centre = float(np.median(means))
+        far = [k for k in range(n) if not lattice[k] and abs(means[k] - centre) > limit]
+        if far:
+            shown = "; ".join(f"{_label(pooled.frames[k])}: phi_mean {means[k]:.4g}" for k in far[:3])
+            more = f" and {len(far) - 3} more" if len(far) > 3 else ""
+            out.append(f"{len(far)} of {n} pooled frames have a phi_mean far from the others' (more than "
+                       f"{limit:.2g} from their median {centre:.4g}: {shown}{more}); pooled frames should be one "
+                       "ensemble: see --per-frame, select frames with --frames")
+    return out
+
+
+def export_columns(packing: Packing, stats: FrameStats) -> dict[str, np.ndarray]:
+    """The :data:`EXPORT_COLUMNS` of every particle of `packing`, from its measured `stats`.
+
+    Parameters
+    ----------
+    packing : Packing
+        The frame as read (N particles, ids ascending).
+    stats : FrameStats
+        Its measurement (K counted particles).
+
+    Returns
+    -------
+    dict of str to (N,) float64
+        ``phi`` φ_i = π r_i² / V_i, ``cell_area`` V_i (length unit squared), ``n_neighbours``
+        n_i, ``psi6`` |ψ6_i| (the modulus of the hexatic order); NaN for a particle that was
+        not counted (an empty cell, or outside ``--region``).
+    """
+    rows = np.searchsorted(packing.ids, stats.ids)
+    if stats.ids.size and (rows.max() >= packing.n_particles or np.any(packing.ids[rows] != stats.ids)):
+        raise InputError(f"{packing.source.where()}the frame read again for the export holds other particles "
+                         "than the frame analysed (did the file change during the analysis?)")
+    out = {}
+    for name, values in zip(EXPORT_COLUMNS, (stats.phi, stats.cell_areas, stats.neighbours, np.abs(stats.psi6))):
+        col = np.full(packing.n_particles, np.nan)
+        col[rows] = values
+        out[name] = col
+    return out
+
+
+def export_frames(packings, pooled: PooledStats):
+    """Pair the packings read again with the pooled frames: ``(packing, export_columns)`` each.
+
+    Parameters
+    ----------
+    packings : iterable of Packing
+        The same files and frames as analysed, in the same order.
+    pooled : PooledStats
+
+    Yields
+    ------
+    (Packing, dict)
+
+    Raises
+    ------
+    InputError
+        If a packing is not the frame analysed at its place (the input changed in between).
+    """
+    k = -1
+    for k, packing in enumerate(packings):
+        if k >= pooled.n_frames:
+            return
+        info = pooled.frames[k]
+        if (packing.source.file, packing.source.frame, packing.n_particles) != (
+                info.source.file, info.source.frame, info.n_atoms):
+            raise InputError(f"{packing.source.where()}read again for the export, this is not the frame analysed "
+                             f"at its place ({_label(info)}, {info.n_atoms} particles); did the input change?")
+        yield packing, export_columns(packing, pooled.frame(k))
+    if k + 1 < pooled.n_frames:
+        raise InputError(f"read again for the export, the inputs hold {k + 1} of the {pooled.n_frames} frames "
+                         "analysed; did they change during the analysis?")
