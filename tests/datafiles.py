@@ -30,3 +30,7 @@ BINARY = DATA / "binary.dump"
 YADE_CELL = DATA / "yade_cell.txt"
 #: Plain CSV, header 'frame,x,y,radius', frames 7 and 8 of three disks each.
 EXPERIMENT_CSV = DATA / "experiment.csv"
+#: An analysis file of schema version 1, written by granopack 0.1.0 (main at a734ef1) from
+#: SQUARE4's frames 0 and 2 (length unit mm): no positions, cell areas or phi_global; frame
+#: groups 000000, 000001 in analysis order.
+ANALYSIS_V1 = DATA / "square4_v1.h5"

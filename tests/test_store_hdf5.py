@@ -10,7 +10,7 @@ import h5py
 import numpy as np
 import pytest
 
-from datafiles import SQUARE4
+from datafiles import ANALYSIS_V1, SQUARE4
 from factories import hexagonal_lattice, square_lattice
 from granopack import Box, InputError, __version__
 from granopack.io import Packing, Provenance, read_lammps_dump
@@ -37,11 +37,13 @@ def test_round_trip_keeps_every_sample_and_frame(tmp_path):
     write_analysis(out, pooled, parameters={"region": None, "frames": "::"})
     back = read_analysis(out)
     p = back.pooled
-    for attr in ("phi", "phi_ids", "phi_types", "phi_radii", "neighbours", "psi6", "gaps", "gap_ids", "gap_types"):
+    for attr in ("phi", "phi_ids", "phi_types", "phi_radii", "positions", "cell_areas", "neighbours", "psi6", "gaps",
+                 "gap_ids", "gap_types"):
         np.testing.assert_array_equal(getattr(p, attr), getattr(pooled, attr), err_msg=attr)
     assert p.frames == pooled.frames or [f.particles for f in p.frames] == [f.particles for f in pooled.frames]
     for a, b in zip(p.frames, pooled.frames, strict=True):
-        assert (a.timestep, a.box, a.n_atoms, a.particles, a.pairs) == (b.timestep, b.box, b.n_atoms, b.particles, b.pairs)
+        assert (a.timestep, a.box, a.n_atoms, a.particles, a.pairs, a.phi_global) == (
+            b.timestep, b.box, b.n_atoms, b.particles, b.pairs, b.phi_global)
         assert a.source.file == b.source.file and a.source.frame == b.source.frame
     assert p.summary() == pooled.summary()
     assert back.summary["r_small"] == 0.5
@@ -190,3 +192,57 @@ def test_summary_of_a_file_written_before_the_summary_held_n_empty(tmp_path):
     with h5py.File(out, "r+") as h5:
         del h5["summary"].attrs["n_empty"]
     assert summary_of(out)["n_empty"] == expected
+
+
+def test_positions_cell_areas_and_frame_groups_named_by_dump_frame(tmp_path):
+    frames = list(read_lammps_dump(SQUARE4, length_unit="mm", frames=slice(1, None)))
+    out = tmp_path / "f.h5"
+    write_analysis(out, analyze(frames))
+    with h5py.File(out) as h5:
+        run = h5["runs/0000"]
+        assert sorted(run["frames"]) == ["000001", "000002"]  # the frames' places in the dump
+        assert [run["frames"][n].attrs["timestep"] for n in ("000001", "000002")] == [200, 300]
+        assert [run["frames"][n].attrs["index"] for n in ("000001", "000002")] == [0, 1]
+        # square4: 2 × 2 cells, Φ = 4 π r² / 16 with r = 0.5 then 1
+        assert run["frames/000001"].attrs["phi_global"] == pytest.approx(math.pi / 16, rel=1e-15)
+        assert run["frames/000002"].attrs["phi_global"] == pytest.approx(math.pi / 4, rel=1e-15)
+        assert run["particles/position"].shape == (8, 2) and run["particles/position"].attrs["unit"] == "mm"
+        assert run["particles/cell_area"].attrs["unit"] == "mm^2"
+        np.testing.assert_allclose(run["particles/cell_area"][()], 4.0, rtol=1e-12)
+        a, b = run["frames/000002"].attrs["particles"]
+        np.testing.assert_array_equal(run["particles/position"][a:b], frames[1].positions)
+        assert h5["summary"].attrs["phi_global"] == pytest.approx((math.pi / 16 + math.pi / 4) / 2, rel=1e-15)
+
+
+def test_analysis_order_survives_frame_names_and_a_file_given_twice(tmp_path):
+    backwards = list(read_lammps_dump(SQUARE4, frames=slice(None, None, -1)))
+    twice = backwards + backwards  # the same file twice in a row: one run, each frame twice
+    pooled = analyze(twice)
+    out = tmp_path / "b.h5"
+    write_analysis(out, pooled)
+    with h5py.File(out) as h5:
+        assert sorted(h5["runs/0000/frames"]) == ["000000", "000000.1", "000001", "000001.1", "000002",
+                                                 "000002.1"]
+    back = read_analysis(out).pooled
+    assert [f.source.frame for f in back.frames] == [2, 1, 0, 2, 1, 0]
+    assert [f.timestep for f in back.frames] == [300, 200, 100, 300, 200, 100]
+    np.testing.assert_array_equal(back.phi, pooled.phi)
+
+
+def test_a_version_1_file_is_still_read(tmp_path):
+    back = read_analysis(ANALYSIS_V1)
+    p = back.pooled
+    assert back.granopack_version == "0.1.0" and p.n_frames == 2 and p.length_unit == "mm"
+    assert [f.source.frame for f in p.frames] == [0, 2] and [f.timestep for f in p.frames] == [100, 300]
+    # what version 1 did not store: positions are unknown, cell areas follow from phi = pi r^2 / V
+    assert p.positions.shape == (8, 2) and np.isnan(p.positions).all()
+    np.testing.assert_allclose(p.cell_areas, 4.0, rtol=1e-12)  # square4: 2 × 2 cells
+    assert all(math.isnan(f.phi_global) for f in p.frames) and math.isnan(p.phi_global)
+    assert p.phi_mean == pytest.approx(math.pi / 4, rel=1e-15)
+    summary = summary_of(ANALYSIS_V1)
+    assert math.isnan(summary["phi_global"]) and summary["n_particles"] == 8 and summary["n_empty"] == 0
+    assert read_gaps(ANALYSIS_V1).r_small == 1.0
+    # read, then written again: a version-2 file with the same samples
+    again = tmp_path / "v2.h5"
+    write_analysis(again, p)
+    assert read_analysis(again).pooled.summary() == pytest.approx(p.summary(), nan_ok=True)
