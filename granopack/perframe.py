@@ -19,6 +19,7 @@ Neither changes what is pooled: they are warnings for the user, who selects fram
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 
@@ -138,17 +139,25 @@ def export_columns(packing: Packing, stats: FrameStats) -> dict[str, np.ndarray]
 
 
 def export_frames(packings, pooled: PooledStats):
-    """Pair the packings read again with the pooled frames: ``(packing, export_columns)`` each.
+    """Pair the packings read again with the pooled frames: ``(packing, columns)`` each, the
+    columns being the packing's own other columns (``Packing.extra``) then :func:`export_columns`.
 
     Parameters
     ----------
     packings : iterable of Packing
-        The same files and frames as analysed, in the same order.
+        The same files and frames as analysed, in the same order (read with
+        ``keep_columns=True`` to carry the input's other columns along).
     pooled : PooledStats
 
     Yields
     ------
     (Packing, dict)
+
+    Warns
+    -----
+    UserWarning
+        When an input column has the name of one of :data:`EXPORT_COLUMNS`: granopack's value
+        is written, the input's left out.
 
     Raises
     ------
@@ -164,7 +173,13 @@ def export_frames(packings, pooled: PooledStats):
                 info.source.file, info.source.frame, info.n_atoms):
             raise InputError(f"{packing.source.where()}read again for the export, this is not the frame analysed "
                              f"at its place ({_label(info)}, {info.n_atoms} particles); did the input change?")
-        yield packing, export_columns(packing, pooled.frame(k))
+        clash = [c for c in packing.extra if c in EXPORT_COLUMNS]
+        if clash:
+            warnings.warn(f"{packing.source.file}: the input's column{'s' if len(clash) > 1 else ''} "
+                          f"{', '.join(clash)} {'are' if len(clash) > 1 else 'is'} left out of the export, which "
+                          "writes granopack's own", stacklevel=2)
+        own = {c: v for c, v in packing.extra.items() if c not in EXPORT_COLUMNS}
+        yield packing, {**own, **export_columns(packing, pooled.frame(k))}
     if k + 1 < pooled.n_frames:
         raise InputError(f"read again for the export, the inputs hold {k + 1} of the {pooled.n_frames} frames "
                          "analysed; did they change during the analysis?")

@@ -1,5 +1,6 @@
 """`granopack analyze` per frame, through the console script: the Φ series, --frames past the end
 of a file, pooled frames that look like other packings, and --export for OVITO."""
+import gzip
 import json
 import math
 import subprocess
@@ -151,11 +152,12 @@ def export_columns_of(path):
     frames, lines = [], Path(path).read_text().splitlines()
     k = 0
     while k < len(lines):
+        if lines[k] == "ITEM: UNITS":  # once, before the first frame (LAMMPS' dump_modify units yes)
+            assert not frames
+            k += 2
         assert lines[k] == "ITEM: TIMESTEP"
         step = int(lines[k + 1])
         k += 2
-        if lines[k] == "ITEM: UNITS":
-            k += 2
         assert lines[k] == "ITEM: NUMBER OF ATOMS"
         n = int(lines[k + 1])
         bounds = lines[k + 2:k + 6]
@@ -170,7 +172,7 @@ def test_export_of_lattices_against_their_closed_forms_and_read_back(tmp_path):
     # a square lattice (φ = π r²/a², V = a², n = 4, |ψ6| = 0) then a triangular one (|ψ6| = 1)
     sq_pos, sq_rad, sq_box = square_lattice(5, 4, radius=0.5, gap=0.5)
     hx_pos, hx_rad, hx_box = hexagonal_lattice(4, 4, radius=1.0, gap=0.2)
-    dump = write_text(tmp_path / "in.dump", dump_frame(sq_pos, sq_rad, sq_box.lo, sq_box.hi, timestep=7)
+    dump = write_text(tmp_path / "in.dump", dump_frame(sq_pos, sq_rad, sq_box.lo, sq_box.hi, timestep=7, units="lj")
                       + dump_frame(hx_pos, hx_rad, hx_box.lo, hx_box.hi, timestep=9))
     out = tmp_path / "out.dump"
     first, _ = ok_json(dump, "--export", out)
@@ -192,30 +194,45 @@ def test_export_of_lattices_against_their_closed_forms_and_read_back(tmp_path):
         np.testing.assert_array_equal(a.radii, b.radii)
         np.testing.assert_array_equal(a.ids, b.ids)
         np.testing.assert_array_equal(a.types, b.types)
-        assert (a.box, a.timestep) == (b.box, b.timestep)
+        assert (a.box, a.timestep, a.source.length_unit) == (b.box, b.timestep, "sigma")  # ITEM: UNITS lj
     again, _ = ok_json(out)
     assert again == first
 
 
-def test_export_of_a_real_lammps_run_matches_lammps_own_cell_areas(tmp_path):
+def test_export_of_a_real_lammps_run_keeps_its_columns_and_matches_lammps_own_cell_areas(tmp_path):
     # LAMMPS' compute voronoi/atom radius (voro++) is an independent measure of every cell area
-    dump, _ = lammps_moving_dump(tmp_path, n=300, columns="id type x y z radius c_vor[1]")
+    dump, _ = lammps_moving_dump(tmp_path, n=300, columns="id type x y z radius vx vy c_vor[1]")
     out = tmp_path / "for_ovito.dump.gz"
     got, err = ok_json(dump, "--export", out, "--per-frame")
     assert err == ""
-    exported = list(read_lammps_dump(out, radius_column="radius"))
+    exported = list(read_lammps_dump(out))
     assert [p.timestep for p in exported] == [f["timestep"] for f in got["frames"]] == [0, 40, 80, 120]
-    lammps_areas = [dict(zip(c["id"], c["c_vor[1]"])) for _, _, c in export_columns_of(dump)]
-    import gzip
-    text = gzip.open(out, "rt").read()
-    (tmp_path / "plain.dump").write_text(text)
-    for (_, _, cols), areas in zip(export_columns_of(tmp_path / "plain.dump"), lammps_areas, strict=True):
-        mine = np.array(cols["cell_area"], float)
-        theirs = np.array([float(areas[i]) for i in cols["id"]])
-        np.testing.assert_allclose(mine, theirs, rtol=1e-9)
-        phi = np.array(cols["phi"], float)
+    (tmp_path / "plain.dump").write_text(gzip.open(out, "rt").read())
+    inputs, outputs = export_columns_of(dump), export_columns_of(tmp_path / "plain.dump")
+    for (step_in, _, given), (step_out, _, cols) in zip(inputs, outputs, strict=True):
+        assert step_in == step_out
+        assert list(cols) == ["id", "type", "x", "y", "z", "radius", "vx", "vy", "c_vor[1]", "phi", "cell_area",
+                              "n_neighbours", "psi6"]
+        row = {i: k for k, i in enumerate(given["id"])}  # LAMMPS sorted by id; granopack too
+        for name in ("vx", "vy", "c_vor[1]", "radius"):  # the input's own columns, the same numbers
+            assert [float(given[name][row[i]]) for i in cols["id"]] == [float(v) for v in cols[name]]
+        theirs = np.array([float(given["c_vor[1]"][row[i]]) for i in cols["id"]])
+        np.testing.assert_allclose(np.array(cols["cell_area"], float), theirs, rtol=1e-9)
         r = np.array(cols["radius"], float)
-        np.testing.assert_allclose(phi, np.pi * r**2 / theirs, rtol=1e-9)
+        np.testing.assert_allclose(np.array(cols["phi"], float), np.pi * r**2 / theirs, rtol=1e-9)
+
+
+def test_an_input_column_named_like_an_export_column_is_left_out_and_said(tmp_path):
+    pos, rad, box = square_lattice(4, 4, radius=0.5, gap=0.5)
+    dump = write_text(tmp_path / "in.dump", dump_frame(pos, rad, box.lo, box.hi, columns=(
+        "id", "type", "x", "y", "z", "radius", "phi"), extra={"phi": np.full(16, 0.123)}))
+    out = tmp_path / "out.dump"
+    got, err = ok_json(dump, "--export", out)
+    assert err == (f"granopack analyze: warning: {dump}: the input's column phi is left out of the export, which "
+                   "writes granopack's own\n")
+    (_, _, cols), = export_columns_of(out)
+    assert list(cols).count("phi") == 1
+    assert np.array(cols["phi"], float) == pytest.approx(np.full(16, math.pi * 0.25 / 2.25), rel=1e-12)
 
 
 def test_export_marks_particles_not_counted_as_nan(tmp_path):
@@ -272,3 +289,37 @@ def test_export_paths_are_checked_before_any_work(tmp_path):
     res = granopack("analyze", copy, "--export", tmp_path / "x", "-o", tmp_path / "x")
     assert res.returncode == 2 and "is also the -o file" in res.stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == ["in.dump"]  # nothing written, no temporary left
+
+
+def test_export_keeps_numeric_input_columns_even_nan_and_leaves_text_columns_out(tmp_path):
+    # an 'element' text column and a compute that is nan for one atom: analysis unaffected
+    lines = ["ITEM: TIMESTEP", "3", "ITEM: NUMBER OF ATOMS", "4", "ITEM: BOX BOUNDS pp pp pp", "0 4", "0 4", "-1 1",
+             "ITEM: ATOMS id element type x y z radius c_s ix"]
+    for k, (x, y) in enumerate([(1, 1), (3, 1), (1, 3), (3, 3)]):
+        lines.append(f"{4 - k} C 1 {x} {y} 0 0.5 {'nan' if k == 2 else k / 10} 1")
+    dump = write_text(tmp_path / "in.dump", "\n".join(lines) + "\n")
+    out = tmp_path / "out.dump"
+    got, err = ok_json(dump, "--export", out)
+    assert err == "" and got["phi_mean"] == pytest.approx(math.pi * 0.25 / 4, rel=1e-12)
+    (_, _, cols), = export_columns_of(out)
+    assert list(cols)[:7] == ["id", "type", "x", "y", "z", "radius", "c_s"]  # no element, no image flag
+    assert cols["id"] == ["1", "2", "3", "4"] and cols["c_s"] == ["0.3", "nan", "0.1", "0.0"]
+
+
+def test_lammps_itself_reads_the_export(tmp_path):
+    # LAMMPS' own read_dump parses the file: header, box, columns by name, the frame asked for by timestep
+    dump, length = lammps_moving_dump(tmp_path, n=200, columns="id type x y z radius vx")
+    out = tmp_path / "export.dump"
+    ok_json(dump, "--export", out, "--frames", "1:")
+    script = (f"units lj\ndimension 2\natom_style sphere\nboundary p p p\nregion box block 0 1 0 1 -1 1\n"
+              f"create_box 2 box\nread_dump {out.name} 80 x y vx box yes add keep\n"
+              "write_dump all custom back.dump id type x y vx modify format float %.17g sort id\n")
+    (tmp_path / "in.back").write_text(script)
+    subprocess.run(["lmp", "-in", "in.back", "-log", "none", "-screen", "none"], cwd=tmp_path, check=True, timeout=120)
+    (step, bounds, back), = export_columns_of(tmp_path / "back.dump")
+    mine = next(c for s, _, c in export_columns_of(out) if s == 80)
+    assert step == 80 and float(bounds[1].split()[1]) == pytest.approx(length, rel=1e-15)
+    for name in ("id", "type"):
+        assert back[name] == mine[name]
+    for name in ("x", "y", "vx"):
+        assert [float(v) for v in back[name]] == [float(v) for v in mine[name]]

@@ -54,9 +54,9 @@ def add_parser(sub) -> None:
                    help="also show each frame's phi_mean, phi_var, phi_global and particles (--json: a list 'frames' "
                    "of {frame, timestep, phi_mean, phi_var, phi_global, n_particles}; frame = its index in its file)")
     p.add_argument("--export", metavar="OUT.dump",
-                   help="write a LAMMPS dump for OVITO: every analysed frame, its particles' id type x y z radius and "
-                   "phi, cell_area, n_neighbours, psi6 (|psi6_i|; nan where a particle was not counted); OUT.dump.gz "
-                   "is gzip-compressed")
+                   help="write a LAMMPS dump for OVITO: every analysed frame, its particles' id type x y z radius, the "
+                   "input dump's other numeric columns, and phi, cell_area, n_neighbours, psi6 (|psi6_i|; nan where a "
+                   "particle was not counted); OUT.dump.gz is gzip-compressed (docs/hdf5.md)")
     p.add_argument("--region", metavar="inner=FRACTION", type=_typed(parse_region),
                    help="count only particles whose whole cell lies in the central FRACTION of the box area "
                    "(the paper keeps inner=0.2 of its bounded packings; default: every particle)")
@@ -157,9 +157,9 @@ def run(args: argparse.Namespace) -> int:
 
         hashes = {name: sha256_file(name) for name in args.inputs}
 
-    def packings():
+    def packings(**more):
         for name in args.inputs:
-            yield from read_packings(name, format=args.format, **_reader_options(args))
+            yield from read_packings(name, format=args.format, **_reader_options(args), **more)
 
     with _caught_warnings() as caught:
         if args.frames != slice(None):  # say what a selection past the end of a file selects, before any work
@@ -177,12 +177,10 @@ def run(args: argparse.Namespace) -> int:
                 why = f": {'; '.join(caught)}" if caught else ""  # a truncated only frame: say so, on the one line
                 raise InputError(f"no complete frames selected{selected} in {', '.join(args.inputs)}{why}") from None
             raise
-    if pooled.n_particles == 0:
-        raise InputError("no particle was counted: every cell lies outside the --region (or is empty)")
-    if args.export is not None:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")  # the second reading warns of what the first did
-            write_lammps_dump(args.export, export_frames(packings(), pooled))
+        if pooled.n_particles == 0:
+            raise InputError("no particle was counted: every cell lies outside the --region (or is empty)")
+        if args.export is not None:  # a second reading, keeping the inputs' other columns (its warnings: once)
+            write_lammps_dump(args.export, export_frames(packings(keep_columns=True), pooled))
     for message in dict.fromkeys(caught + pooling_warnings(pooled)):
         print(f"granopack analyze: warning: {message}", file=sys.stderr)
     summary = pooled.summary()

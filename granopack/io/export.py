@@ -16,15 +16,18 @@ The file follows LAMMPS' ``dump custom`` text layout, frame after frame::
 
 The timestep is the packing's (its frame index in its file when the source has none).
 ``id type x y z radius`` are the particle columns granopack read (positions unscaled, folded
-into the box on periodic axes, z = 0; the z bounds are ±(largest radius), periodic). The
-boundary flags are ``pp`` on a periodic axis and ``ff`` on a bounded one. ``ITEM: UNITS`` is
+into the box on periodic axes, z = 0; the z bounds are ±(largest radius), periodic); the extra
+columns follow in the order given (``granopack analyze --export`` gives the input dump's other
+numeric columns, ``Packing.extra``, then its own four). The boundary
+flags are ``pp`` on a periodic axis and ``ff`` on a bounded one. ``ITEM: UNITS`` is
 written when the length unit has one LAMMPS unit style (``sigma`` -> ``lj``, ``m`` -> ``si``,
-``cm`` -> ``cgs``, ``bohr`` -> ``electron``, ``um`` -> ``micro``, ``nm`` -> ``nano``) and left out
+``cm`` -> ``cgs``, ``bohr`` -> ``electron``, ``um`` -> ``micro``, ``nm`` -> ``nano``), once before
+the first frame as LAMMPS' ``dump_modify units yes`` does, and left out
 otherwise (``angstrom`` is both ``real`` and ``metal``; ``mm`` is no LAMMPS style). Numbers are
 written in the shortest form that reads back to the same float64; a value that does not exist
 (a particle not counted) is ``nan``. OVITO's LAMMPS dump reader maps ``id``, ``type``, ``x``,
 ``y``, ``z`` and ``radius`` to its standard properties and every other column to a property of
-that name; granopack's own reader reads the file back (the extra columns are ignored).
+that name; granopack's own reader reads the file back (and its extra columns with ``keep_columns=True``).
 """
 from __future__ import annotations
 
@@ -87,7 +90,7 @@ def write_lammps_dump(path, frames: Iterable[tuple[Packing, Mapping[str, np.ndar
                 elif list(columns) != names:
                     raise InputError(f"export frame {count}: columns {', '.join(columns)} differ from the first "
                                      f"frame's {', '.join(names)}")
-                fh.write(_frame_text(packing, columns))
+                fh.write(_frame_text(packing, columns, first=count == 0))
                 count += 1
         if count == 0:
             raise InputError(f"{name}: no frame to export")
@@ -102,17 +105,16 @@ def _check_names(names: list[str]) -> list[str]:
     return names
 
 
-def _frame_text(packing: Packing, columns: Mapping[str, np.ndarray]) -> str:
-    """One frame of the dump: header and one line per particle."""
+def _frame_text(packing: Packing, columns: Mapping[str, np.ndarray], *, first: bool) -> str:
+    """One frame of the dump: header (``ITEM: UNITS`` before the first, as LAMMPS) and one line per particle."""
     n = packing.n_particles
     box = packing.box
     flags = " ".join("pp" if p else "ff" for p in box.periodic) + " pp"
     zhalf = float(packing.radii.max())
     step = packing.timestep if packing.timestep is not None else (packing.source.frame or 0)
-    header = [f"ITEM: TIMESTEP\n{step}\n"]
-    style = _STYLE_OF_UNIT.get(packing.source.length_unit)
-    if style is not None:
-        header.append(f"ITEM: UNITS\n{style}\n")
+    style = _STYLE_OF_UNIT.get(packing.source.length_unit) if first else None
+    header = [] if style is None else [f"ITEM: UNITS\n{style}\n"]
+    header.append(f"ITEM: TIMESTEP\n{step}\n")
     header.append(f"ITEM: NUMBER OF ATOMS\n{n}\nITEM: BOX BOUNDS {flags}\n")
     for lo, hi in zip(box.lo, box.hi):
         header.append(f"{_num(lo)} {_num(hi)}\n")

@@ -195,6 +195,7 @@ def read_lammps_dump(
     length_unit: str | None = None,
     truncated: str = "warn",
     backend: str = "native",
+    keep_columns: bool = False,
 ) -> Iterator[Packing]:
     """Read a LAMMPS text dump frame by frame.
 
@@ -224,6 +225,11 @@ def read_lammps_dump(
     backend : {'native', 'mdanalysis'}
         Who parses the per-atom lines: granopack's NumPy parser, or MDAnalysis' LAMMPSDUMP
         reader (slower, and it needs the same atom count in every frame).
+    keep_columns : bool
+        Also keep the dump's other numeric columns (velocities, forces, computes) in
+        ``Packing.extra``, as float64 in id order (native backend only; ids, types,
+        coordinates, radius, diameter and image flags ``ix iy iz`` are not repeated there, nor
+        columns that are not numbers, e.g. ``element``). These columns may hold NaN.
 
     Yields
     ------
@@ -245,13 +251,15 @@ def read_lammps_dump(
     radius_map = _check_radius_options(radius_column, radius_map, radius_map_overrides)
     choice(truncated, "truncated", TRUNCATED.choices)
     choice(backend, "backend", BACKEND.choices)
+    if not isinstance(keep_columns, bool):
+        raise InputError(f"keep_columns must be True or False, got {keep_columns!r}", key="keep_columns")
     wanted = FrameSelection(frames)
     # options are checked now; the file is opened on the first frame asked for
     return _read_lammps_dump(os.fspath(path), radius_column, radius_map, radius_map_overrides, wanted, length_unit,
-                             truncated, backend)
+                             truncated, backend, keep_columns and backend == "native")
 
 
-def _read_lammps_dump(name, radius_column, radius_map, overrides, wanted, length_unit, truncated, backend):
+def _read_lammps_dump(name, radius_column, radius_map, overrides, wanted, length_unit, truncated, backend, keep):
     with Lines(name) as lines:
         if lines.empty:
             raise InputError(f"{name} is empty; expected a LAMMPS dump")
@@ -272,7 +280,7 @@ def _read_lammps_dump(name, radius_column, radius_map, overrides, wanted, length
 
         try:
             for _, (frame, body) in selected(wanted, scan, at):
-                yield _lammps_packing(name, frame, body, radius_column, radius_map, overrides, length_unit, mda)
+                yield _lammps_packing(name, frame, body, radius_column, radius_map, overrides, length_unit, mda, keep)
         finally:
             if mda is not None:
                 mda.close()
@@ -334,7 +342,27 @@ def parse_radius_map(text: str) -> dict[int, float]:
     return _check_radius_options(None, out)
 
 
-def _lammps_packing(name, frame: _Frame, body, radius_column, radius_map, overrides, length_unit, mda) -> Packing:
+#: Columns never kept in ``Packing.extra``: what a Packing holds itself, and image flags (positions are folded).
+_NOT_EXTRA = frozenset(("id", "type", "radius", "diameter", "ix", "iy", "iz", *(c for t in _COORDINATES for c in t)))
+
+
+def _extra_columns(cols: list[str], needed: list[str], body) -> list[str]:
+    """The other numeric columns of the frame (numeric in its first atom line)."""
+    first = body[0].split() if body else []
+    out = []
+    for k, c in enumerate(cols):
+        if c in _NOT_EXTRA or c in needed or k >= len(first):
+            continue
+        try:
+            float(first[k])
+        except ValueError:
+            continue
+        out.append(c)
+    return out
+
+
+def _lammps_packing(name, frame: _Frame, body, radius_column, radius_map, overrides, length_unit, mda,
+                    keep=False) -> Packing:
     cols = frame.columns
     src = Provenance(file=name, frame=frame.index, timestep=frame.timestep)
     here = src.where(frame.atoms_line - 1)
@@ -376,10 +404,12 @@ def _lammps_packing(name, frame: _Frame, body, radius_column, radius_map, overri
         needed.append(rcol)
     needed = list(dict.fromkeys(needed))
     n = frame.n_atoms
+    extra = _extra_columns(cols, needed, body) if keep else []
     if mda is not None:
         data = mda.frame(frame, needed, here)
     else:
-        data = _parse_columns(body, [col[c] for c in needed], needed, len(cols), frame, src)
+        data = _parse_columns(body, [col[c] for c in needed + extra], needed + extra, len(cols), frame, src,
+                              checked=len(needed))
     ids = data["id"] if "id" in data else np.arange(1, n + 1, dtype=np.float64)
     for what in ("id", "type"):
         if what in data:
@@ -441,6 +471,7 @@ def _lammps_packing(name, frame: _Frame, body, radius_column, radius_map, overri
         box=Box(tuple(box_lo), tuple(box_hi), periodic),
         timestep=frame.timestep,
         source=source,
+        extra={c: data[c] for c in extra},
     )
 
 
@@ -452,8 +483,9 @@ def _atom_line(frame: _Frame, i, mda) -> int | None:
 _ROW = re.compile(r"row (\d+)")
 
 
-def _parse_columns(body, usecols, names, n_cols, frame: _Frame, src) -> dict[str, np.ndarray]:
-    """Parse the needed columns of the atom lines as float64 (line-exact messages).
+def _parse_columns(body, usecols, names, n_cols, frame: _Frame, src, checked=None) -> dict[str, np.ndarray]:
+    """Parse the needed columns of the atom lines as float64 (line-exact messages); the first
+    `checked` of them (default all) must be finite.
 
     Every atom line must have as many fields as 'ITEM: ATOMS' names columns: when every column
     is needed, loadtxt checks it itself (and is faster without `usecols`); otherwise the fields
@@ -485,7 +517,8 @@ def _parse_columns(body, usecols, names, n_cols, frame: _Frame, src) -> dict[str
         raise InputError(
             f"{src.where(line)}atom line {clip(text)!r}: {_field_problem(text, usecols, names, n_cols)}"
         ) from None
-    finite(arr, names, lambda row: frame.atoms_line + row, src)
+    checked = len(names) if checked is None else checked
+    finite(arr[:, :checked], names[:checked], lambda row: frame.atoms_line + row, src)
     return {name: arr[:, k] for k, name in enumerate(names)}
 
 
@@ -587,6 +620,9 @@ BACKEND = Option("backend", "native", "LAMMPS dump parser: granopack's NumPy rea
                  "LAMMPSDUMP reader (slower; needs the same atom count and coordinate columns in every frame)",
                  choices=("native", "mdanalysis"))
 
+KEEP_COLUMNS = Option("keep_columns", False, "keep the dump's other numeric columns in Packing.extra (what "
+                      "analyze --export copies)", flag=False, ignored_elsewhere=True)
+
 FORMAT = Format(name="lammps", description="LAMMPS dumps", read=read_lammps_dump,
                 sniff=lambda line: line.startswith(b"ITEM:"),
-                options=(RADIUS_COLUMN, RADIUS_MAP, RADIUS_MAP_OVERRIDES, TRUNCATED, BACKEND))
+                options=(RADIUS_COLUMN, RADIUS_MAP, RADIUS_MAP_OVERRIDES, TRUNCATED, BACKEND, KEEP_COLUMNS))

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from typing import Mapping
 
 import numpy as np
 
@@ -78,6 +79,9 @@ class Packing:
         The engine's step number, if the source has one (also ``source.timestep``).
     source : Provenance
         Where the frame came from.
+    extra : mapping of str to (N,) float64
+        Other per-particle columns of the source, by name, in the same (id) order; empty unless
+        the reader was asked to keep them (``keep_columns=True`` for LAMMPS dumps). May hold NaN.
 
     All arrays are read-only.
     """
@@ -89,6 +93,7 @@ class Packing:
     box: Box
     timestep: int | None = None
     source: Provenance = field(default_factory=Provenance)
+    extra: Mapping[str, np.ndarray] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if not isinstance(self.source, Provenance):
@@ -115,8 +120,20 @@ class Packing:
                 out = (x < self.box.lo[axis]) | (x >= self.box.hi[axis])
                 if out.any():  # fold only what is outside, so in-box values stay bit-exact
                     pos[out, axis] = self.box.wrap(pos[out])[:, axis]
+        try:
+            items = dict(self.extra).items()
+        except (TypeError, ValueError):
+            raise InputError(f"{where}extra must map column names to (N,) arrays, got {self.extra!r}",
+                             key="extra") from None
+        extra = {}
+        for k, v in items:
+            try:
+                extra[str(k)] = readonly(array(v, f"extra column {k!r}", (n,), finite=False))
+            except InputError as exc:
+                raise InputError(f"{where}{exc}", key="extra") from None
         for name, value in (("positions", pos), ("radii", rad), ("types", types), ("ids", ids)):
             object.__setattr__(self, name, readonly(value))
+        object.__setattr__(self, "extra", extra)
         object.__setattr__(self, "timestep", timestep)
         object.__setattr__(self, "source", source)
 
