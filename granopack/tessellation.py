@@ -85,12 +85,18 @@ class Tessellation:
     def polygons(self) -> list[np.ndarray]:
         """The cell polygons, for plotting.
 
+        Cells are unwrapped across the periodic box: each polygon is whole, around its disk's
+        centre (folded into the box), so a cell of a disk near a periodic boundary extends past
+        it (corners below ``box.lo`` or above ``box.hi``) instead of being cut in two; its area
+        is the cell's area. To draw the box alone, clip the polygons to it or draw their
+        periodic images shifted by ± the box lengths as well (folding single corners would tear
+        a cell apart).
+
         Returns
         -------
         list of N arrays of shape (k_i, 2)
-            Counter-clockwise vertices of each cell, in the same unwrapped frame as the
-            wrapped centre (so a cell may extend past a periodic boundary); empty cells
-            give a (0, 2) array.
+            Counter-clockwise vertices of each cell (length unit), unwrapped as above; empty
+            cells give a (0, 2) array.
         """
         faces, owners = self._corners[:, 0], self._corners[:, 1]
         points = self._vertices[faces]

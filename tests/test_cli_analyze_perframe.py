@@ -323,3 +323,25 @@ def test_lammps_itself_reads_the_export(tmp_path):
         assert back[name] == mine[name]
     for name in ("x", "y", "vx"):
         assert [float(v) for v in back[name]] == [float(v) for v in mine[name]]
+
+
+def test_hdf5_output_names_frames_by_dump_frame_and_holds_positions_and_cell_areas(tmp_path):
+    import h5py
+
+    gaps = (0.0, 0.1, 0.2, 0.3)
+    dump = hex_dump(tmp_path / "hex.dump", gaps)
+    out = tmp_path / "a.h5"
+    ok_json(dump, "--frames", "1::2", "-o", out, "--length-unit", "mm")
+    with h5py.File(out) as h5:
+        run = h5["runs/0000"]
+        assert sorted(run["frames"]) == ["000001", "000003"]
+        assert [run["frames"][n].attrs["timestep"] for n in ("000001", "000003")] == [2000, 4000]
+        assert run["frames/000003"].attrs["phi_global"] == pytest.approx(hex_phi(0.3), rel=1e-12)
+        a, b = run["frames/000003"].attrs["particles"]
+        xy = run["particles/position"][a:b]
+        pos, _, _ = hexagonal_lattice(6, 6, radius=1.0, gap=0.3)
+        np.testing.assert_allclose(xy, pos, rtol=1e-15)  # the lattice as written (ids 1..36 in order)
+        area = math.sqrt(3) / 2 * 2.3**2  # the hexagonal cell of a triangular lattice of spacing 2.3
+        np.testing.assert_allclose(run["particles/cell_area"][a:b], area, rtol=1e-12)
+        assert run["particles/cell_area"].attrs["unit"] == "mm^2" and run["particles/position"].attrs["unit"] == "mm"
+        assert h5["summary"].attrs["phi_global"] == pytest.approx((hex_phi(0.1) + hex_phi(0.3)) / 2, rel=1e-12)
