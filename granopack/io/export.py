@@ -120,23 +120,24 @@ def _frame_text(packing: Packing, columns: Mapping[str, np.ndarray], *, first: b
         header.append(f"{_num(lo)} {_num(hi)}\n")
     header.append(f"{_num(-zhalf)} {_num(zhalf)}\n")
     header.append("ITEM: ATOMS " + " ".join(BASE_COLUMNS + tuple(columns)) + "\n")
-    cols = [packing.ids.astype(str), packing.types.astype(str), _floats(packing.positions[:, 0]),
-            _floats(packing.positions[:, 1]), np.full(n, "0"), _floats(packing.radii)]
+    cols = [_ints(packing.ids), _ints(packing.types), _floats(packing.positions[:, 0]),
+            _floats(packing.positions[:, 1]), ["0"] * n, _floats(packing.radii)]
     for col, values in columns.items():
         arr = np.asarray(values)
         if arr.shape != (n,) or arr.dtype.kind not in "iuf":
             raise InputError(f"export column {col!r} must hold one number per particle ({n},), got "
                              f"shape {arr.shape} of {arr.dtype}")
-        cols.append(arr.astype(str) if arr.dtype.kind in "iu" else _floats(arr))
-    lines = cols[0]
-    for c in cols[1:]:
-        lines = np.char.add(np.char.add(lines, " "), c)
-    return "".join(header) + "\n".join(lines.tolist()) + "\n"
+        cols.append(_ints(arr) if arr.dtype.kind in "iu" else _floats(arr))
+    return "".join(header) + "\n".join(map(" ".join, zip(*cols))) + "\n"
 
 
-def _floats(values) -> np.ndarray:
+def _ints(values) -> list[str]:
+    return list(map(str, np.asarray(values).tolist()))
+
+
+def _floats(values) -> list[str]:
     """float64 values as their shortest round-trip text (``nan``, ``inf`` as such)."""
-    return np.asarray(values, dtype=np.float64).astype(str)
+    return list(map(repr, np.asarray(values, dtype=np.float64).tolist()))
 
 
 def _num(value: float) -> str:
