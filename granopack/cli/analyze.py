@@ -9,11 +9,11 @@ import warnings
 
 from ..errors import InputError
 from ..io import count_frames, format_names, formats, options, read_packings
+from ..io.export import write_lammps_dump
 from ..io.frames import frames_text, selection_note
 from ..io.registry import options_json
-from ..stats import analyze, parse_region
-from ..io.export import write_lammps_dump
 from ..perframe import export_frames, frame_rows, pooling_warnings
+from ..stats import analyze, parse_region
 from ._common import add_json_flag, number, print_json, print_table
 
 #: Table labels of the summary keys, in order.
