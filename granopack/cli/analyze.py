@@ -42,7 +42,7 @@ def add_parser(sub) -> None:
         "area fraction sum(pi r^2) / box area, mean over the frames), s_mean/r_S, s_std/r_S "
         "(r_S the smallest radius), n_mean, the particles counted, the empty cells (disks hidden by "
         "overlapping neighbours, never counted) and the frames. A packing whose global area fraction exceeds 1, "
-        "or with more than 10%% of its cells empty, is refused (exit 2) unless --allow-overlaps; any phi_i > 1 "
+        "or with more than 10% of its cells empty, is refused (exit 2) unless --allow-overlaps; any phi_i > 1 "
         "gives one warning line with the count. Every frame is pooled; a warning line says when a pooled frame "
         "is a perfect lattice or its phi_mean is far from the other frames' (--per-frame shows the series). "
         "--frames selecting none of a file's frames is an error naming how many it has; selecting fewer than "
