@@ -53,7 +53,7 @@ def test_the_readme_section_runs_and_gives_lammps_own_numbers(tmp_path, monkeypa
     res = subprocess.run([str(GRANOPACK), "analyze", str(dump), "--frames", "1:", "--json"], capture_output=True,
                          text=True, timeout=300)
     assert res.returncode == 0, res.stderr
-    assert json.loads(res.stdout) == pytest.approx(ns["summary"], rel=1e-12)
+    assert json.loads(res.stdout) == json.loads(json.dumps(ns["summary"]).replace("NaN", "null"))  # --json: NaN as null
     # the cells, unwrapped across the periodic box: each polygon's area is its cell's; together the box
     tess, cells = ns["tess"], ns["cells"]
     np.testing.assert_allclose([shoelace(c) for c in cells], tess.areas, rtol=1e-9)

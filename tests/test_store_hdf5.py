@@ -245,4 +245,8 @@ def test_a_version_1_file_is_still_read(tmp_path):
     # read, then written again: a version-2 file with the same samples
     again = tmp_path / "v2.h5"
     write_analysis(again, p)
-    assert read_analysis(again).pooled.summary() == pytest.approx(p.summary(), nan_ok=True)
+    def flat(summary):  # nested dicts (s_max_rs_by_pair) as keys of their own, for approx
+        return {f"{k}.{sub}" if sub else k: v for k, value in summary.items()
+                for sub, v in (value.items() if isinstance(value, dict) else [(None, value)])}
+
+    assert flat(read_analysis(again).pooled.summary()) == pytest.approx(flat(p.summary()), nan_ok=True)
