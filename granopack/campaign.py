@@ -20,8 +20,8 @@ from functools import partial
 from pathlib import Path
 from typing import Any, Callable
 
-from .engines import ENGINES
-from .parameters import MAX_SEED, GrowthParameters
+from .engines import DEFAULT_TIMEOUT_S, ENGINES, engine_command, resolve
+from .parameters import MAX_SEED, TARGETS, GrowthParameters
 from . import _checks
 from .errors import InputError
 from .families import GAP_UNITS, check_specs, default_families, measured_families, parse_spec
@@ -81,6 +81,7 @@ class Campaign:
     analysis: dict
     model: dict
     executor: dict
+    engine_command: tuple[str, ...] | None = None
 
     @property
     def points(self) -> list[Point]:
@@ -94,7 +95,7 @@ class Campaign:
                 for replica in range(self.replicas):
                     base = {**self.engine_params, **swept}
                     seed = derive_seed(self.seed, self.engine, base, replica)
-                    params = GrowthParameters(**base, seed=seed)
+                    params = resolve(GrowthParameters(**base, seed=seed), self.engine)
                     key = point_key(self.engine, params, self.analysis, self.model)
                     out.append(Point(len(out), key, self.engine, params, replica, swept))
         return out
@@ -204,7 +205,11 @@ CAMPAIGN_KEYS = (
 ENGINE_KEYS = (
     Key("name", "the engine that grows the packings (docs/engines.md)", partial(_checks.choice, choices=ENGINES)),
     Key("timeout", "wall-time limit of one engine run, in seconds: past it the engine is killed and the point "
-        "recorded as failed", partial(_checks.number, lo=1.0, hi=7 * 24 * 3600.0), 3600.0),
+        "recorded as failed", partial(_checks.number, lo=1.0, hi=7 * 24 * 3600.0), DEFAULT_TIMEOUT_S),
+    Key("command", "the words that start the engine instead of its binary (\"mpirun -np 4 lmp_mpi\", \"srun lmp\"); "
+        "the engine's arguments follow; split into words, never given to a shell (docs/engines.md)",
+        engine_command, None, type="str", range="words of letters, digits and _ - . / = : , + @ %, at most 32",
+        default_text="the engine's binary on PATH"),
     Key("template_dir", "engine templates searched before granopack's (docs/engines.md)", _path_text, None,
         type="str", range="an existing folder, relative to the campaign file", default_text="granopack's templates"),
 )
@@ -261,11 +266,18 @@ def schema() -> list[KeyDoc]:
     rows = [_row("campaign", k) for k in CAMPAIGN_KEYS] + [_row("engine", k) for k in ENGINE_KEYS]
     for f in dataclasses.fields(GrowthParameters):
         if f.name in ENGINE_FIELDS:
-            default = "required (here or in every sweep)" if f.default is dataclasses.MISSING else _toml(f.default)
+            if f.metadata["one_of"]:
+                default = f"exactly one of {', '.join(f.metadata['one_of'])} (here or in every sweep)"
+            elif f.default is dataclasses.MISSING:
+                default = "required (here or in every sweep)"
+            elif f.metadata["choices"] and f.default is None:  # the engine's default (damping)
+                default = f.metadata["default_text"]
+            else:
+                default = _toml(f.default)
             rows.append(KeyDoc("engine", f.name, *_describe(f.metadata["check"]), default, f.metadata["help"]))
     rows.append(KeyDoc("sweep", "<engine key>", "list", f"1 to {MAX_POINTS} values, each valid as that [engine] key",
                        "none", "the values to sweep of any engine parameter above (not name, timeout, template_dir, "
-                       "seed); the points are the product of the lists times replicas, several [[sweep]] tables "
+                       "command, seed); the points are the product of the lists times replicas, several [[sweep]] tables "
                        "give the union of their products; a key is set in [engine] or in a sweep, not both"))
     rows += [_row("analysis", k) for k in ANALYSIS_KEYS] + [_row("model", k) for k in MODEL_KEYS]
     rows += [_row("executor", k) for k in EXECUTOR_KEYS]
@@ -392,7 +404,7 @@ def _campaign(path: Path, doc: dict, *, check_output: bool = True) -> Campaign:
     eng = _table(doc, "engine")
     _keys(eng, "engine", {k.name for k in ENGINE_KEYS} | set(ENGINE_FIELDS), required={"name"})
     fixed = _read({k.name: eng[k.name] for k in ENGINE_KEYS if k.name in eng}, "engine", ENGINE_KEYS)
-    engine, timeout = fixed["name"], fixed["timeout"]
+    engine, timeout, command = fixed["name"], fixed["timeout"], fixed["command"]
     template_dir = None
     if fixed["template_dir"] is not None:
         template_dir = path.resolve().parent / fixed["template_dir"]
@@ -415,13 +427,15 @@ def _campaign(path: Path, doc: dict, *, check_output: bool = True) -> Campaign:
                 raise InputError(f"{where}.{k} has {len(values)} values; at most {MAX_POINTS}")
             if k in eng:
                 raise InputError(f"{k} is set in both [engine] and [{where}]; give it in one place")
-        if "n" not in eng and "n" not in table or "phi" not in eng and "phi" not in table:
-            raise InputError(f"engine.n and engine.phi (or {where}.n / {where}.phi) are required")
+        if "n" not in eng and "n" not in table or not any(t in eng or t in table for t in TARGETS):
+            raise InputError(f"engine.n and engine.phi or engine.phi_local (or {where}.n / {where}.phi / "
+                             f"{where}.phi_local) are required")
         firsts = {kk: vv[0] for kk, vv in table.items()}
-        _engine_params({**engine_params, **firsts}, lambda field: f"{where}.{field}[0]" if field in table else f"engine.{field}")
+        _engine_params(engine, {**engine_params, **firsts},
+                       lambda field: f"{where}.{field}[0]" if field in table else f"engine.{field}")
         for k, values in table.items():  # every value must make valid parameters on its own
             for i, value in enumerate(values):
-                _engine_params({**engine_params, **firsts, k: value}, lambda field: f"{where}.{k}[{i}]")
+                _engine_params(engine, {**engine_params, **firsts, k: value}, lambda field: f"{where}.{k}[{i}]")
         sweep.append(table)
     total = replicas * sum(math.prod(len(v) for v in t.values()) for t in sweep)
     if total > MAX_POINTS:
@@ -444,14 +458,14 @@ def _campaign(path: Path, doc: dict, *, check_output: bool = True) -> Campaign:
         batch = BatchSettings.from_table(table, base_dir=path.resolve().parent)
         executor = {"kind": kind, "jobs": batch.jobs, "batch": batch}
     return Campaign(path, name, seed, replicas, output, engine, engine_params, timeout, template_dir, sweep,
-                    analysis, model, executor)
+                    analysis, model, executor, command)
 
 
-def _engine_params(params: dict, where: Callable[[str], str]) -> GrowthParameters:
-    """GrowthParameters from `params`, or its InputError prefixed with where(field), the
-    field the error names (`InputError.field`)."""
+def _engine_params(engine: str, params: dict, where: Callable[[str], str]) -> GrowthParameters:
+    """GrowthParameters from `params`, resolved for `engine`, or its InputError prefixed with
+    where(field), the field the error names (`InputError.field`)."""
     try:
-        return GrowthParameters(**params, seed=1)
+        return resolve(GrowthParameters(**params, seed=1), engine)
     except InputError as exc:
         raise exc.at(where(exc.field)) from None
 

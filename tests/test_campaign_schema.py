@@ -81,7 +81,7 @@ def test_executor_keys_local_and_batch(tmp_path):
 
 
 def test_sweep_takes_every_engine_parameter_and_only_those(tmp_path):
-    engine = set(rows("engine")) - {"name", "timeout", "template_dir"}
+    engine = set(rows("engine")) - {"name", "timeout", "template_dir", "command"}
     assert _accepted(tmp_path, "sweep", "") == engine
 
 
@@ -99,8 +99,11 @@ def test_documented_defaults_are_what_a_loaded_campaign_has(tmp_path):
     p = c.points[0].params
     assert rows("campaign")["replicas"].default == shown(c.replicas) == "1"
     assert rows("engine")["timeout"].default == shown(c.timeout)
+    assert rows("engine")["command"].default == "the engine's binary on PATH" and c.engine_command is None
+    # the damping is the engine's own default, resolved into the point
+    assert f"{p.damping} for {c.engine}" in rows("engine")["damping"].default
     for key, r in rows("engine").items():
-        if key not in ("name", "timeout", "template_dir", "n", "phi"):
+        if key not in ("name", "timeout", "template_dir", "command", "n", "phi", "phi_local", "damping"):
             assert r.default == shown(getattr(p, key)), key
     assert c.analysis == {"phi_bins": 60, "gap_bins": 60}  # region unset: absent
     for key, value in c.analysis.items():
