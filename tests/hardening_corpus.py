@@ -178,7 +178,7 @@ CORPUS: list[Bad] = [
     _campaign("campaign_executor_kind.toml", "executor.kind 'kubernetes' is not a valid option. Please choose one of local, slurm, pbs", "kind kubernetes"),
     _campaign("campaign_bad_name.toml", "campaign.name must match", "name 'a b'"),
     _campaign("campaign_missing_name.toml", "missing key campaign.name", "no name"),
-    _campaign("campaign_missing_phi.toml", "engine.n and engine.phi (or sweep.n / sweep.phi) are required", "no phi"),
+    _campaign("campaign_missing_phi.toml", "engine.n and engine.phi or engine.phi_local (or sweep.n / sweep.phi / sweep.phi_local) are required", "no phi"),
     _campaign("campaign_both_places.toml", "mu is set in both [engine] and [sweep]", "mu in [engine] and [sweep]"),
     _campaign("campaign_empty_grid.toml", "sweep.phi must be a non-empty list", "an empty grid: phi = []"),
     _campaign("campaign_sweep_scalar.toml", "sweep.phi must be a non-empty list", "a scalar to sweep"),
