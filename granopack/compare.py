@@ -1,6 +1,6 @@
 """Measured P(φ) against the granocentric model's (the paper's section "Comparison").
 
-Plain arrays in, small result objects and PNGs out:
+Plain arrays in, small result objects and figures (PNG, PDF or SVG) out:
 
 - :func:`compare`: differences in φ̄ and σ² and two distances between the distributions, the
   two-sample Kolmogorov–Smirnov statistic (with its p-value) and the 1-Wasserstein distance;
@@ -26,11 +26,11 @@ from . import _figures
 from .errors import InputError
 from .families import (GAP_FAMILIES, Empirical, default_families, needs_species, pair_radii, parse_spec, predict_laws,
                        sweep_families)
-from .granocentric import ModelResult, Sweep, simulate, size_distribution, sweep
+from .granocentric import ModelResult, Sweep, moments, simulate, size_distribution, sweep
 from .stats import radius_distribution
 
-__all__ = ["Comparison", "compare", "compare_runs", "plot_neighbours", "plot_pdf", "plot_variance_plane",
-           "predict_families", "sweep_range"]
+__all__ = ["Comparison", "compare", "compare_runs", "family_style", "plot_neighbours", "plot_pdf",
+           "plot_variance_plane", "predict_families", "sweep_range"]
 
 
 def _phi_array(name: str, values) -> np.ndarray:
@@ -156,7 +156,7 @@ def predict_families(gaps, r_small: float, radii=None, weights=None, *, specs=No
 
 def compare_runs(pooled, source: str, *, specs=None, unit: str = "rs", load=None, radii=None, weights=None,
                  samples: int = 10_000, seed: int | None = 0, negative: str = "error", plot_dir=None,
-                 **options) -> dict:
+                 plot_format: str = _figures.FORMATS[0], **options) -> dict:
     """Every run of an analysis against the model's families (``granopack compare``).
 
     A run is the consecutive frames of one source file. For each, the model is run with the
@@ -183,14 +183,18 @@ def compare_runs(pooled, source: str, *, specs=None, unit: str = "rs", load=None
     samples, seed, negative, **options
         As for :func:`predict_families`.
     plot_dir : path-like, optional
-        Write ``compare_run<k>_pdf.png`` per run and the σ²(φ̄) and n̄(φ̄) planes there.
+        Write ``compare_run<k>_pdf`` per run and the σ²(φ̄) and n̄(φ̄) planes
+        (``compare_variance``, ``compare_neighbours``) there.
+    plot_format : str
+        Their file format, one of :data:`granopack._figures.FORMATS` (default PNG).
 
     Returns
     -------
     dict
         ``{"file", "samples", "length_unit", "gap_unit", "runs": [{"source", "n_frames",
         "measured": {phi_mean, phi_var, s_mean, s_mean_rs, r_small, n_mean, n_particles},
-        "radii", "weights", "models": {spec: label, summary and comparison}, ["plot"]}], ["plots"]}``;
+        "radii", "weights", "models": {spec: label, summary and comparison}, ["plot"]}], ["plots"]}``
+        (``plots``: every figure written, the runs' first);
         lengths in ``length_unit``, the unit of the radii (``s_mean_rs``: in r_S).
     """
     if weights is not None and radii is None:
@@ -200,7 +204,7 @@ def compare_runs(pooled, source: str, *, specs=None, unit: str = "rs", load=None
     by_species = needs_species(parsed)
     labels = {p.text: p.label for p in parsed}
     runs, per_family = [], {}
-    measured_points = ([], [], [])
+    measured_points = {k: [] for k in ("phi_mean", "phi_var", "n_mean", "phi_mean_se", "phi_var_se", "n_mean_se")}
     for r, run in enumerate(pooled.runs()):
         src, n_frames, r_small = pooled.frames[run.frames[0]].source.file, len(run.frames), run.r_small
         (k0, k1), (p0, p1) = run.particles, run.pairs
@@ -227,8 +231,8 @@ def compare_runs(pooled, source: str, *, specs=None, unit: str = "rs", load=None
                     "s_mean": float(measured_gaps.mean), "s_mean_rs": float(measured_gaps.mean) / float(r_small),
                     "r_small": float(r_small), "n_mean": float(pooled.neighbours[k0:k1].mean()),
                     "n_particles": int(phi.size)}
-        for k, v in zip(("phi_mean", "phi_var", "n_mean"), measured_points):
-            v.append(measured[k])
+        for k, v in moments(phi, pooled.neighbours[k0:k1]).items():
+            measured_points[k].append(v)
         row = {"source": src, "n_frames": n_frames, "measured": measured,
                "radii": np.asarray(first.radii).tolist(), "weights": np.asarray(first.weights).tolist(),
                "models": {}}
@@ -236,10 +240,12 @@ def compare_runs(pooled, source: str, *, specs=None, unit: str = "rs", load=None
             per_family.setdefault(key, []).append(res)
             row["models"][key] = {"label": labels[key], **res.summary(), **compare(phi, res).to_dict()}
         if plot_dir is not None:
-            title = (f"{os.path.basename(str(src))}: measured φ̄ = {measured['phi_mean']:.3f}, "
-                     f"s̄ = {measured['s_mean_rs']:.3g} r_S")
+            title = (f"Measured P(φ) and the granocentric model's, run {r} ({os.path.basename(str(src))})\n"
+                     f"φ̄ = {measured['phi_mean']:.3f}, s̄ = {measured['s_mean_rs']:.3g} r_S, "
+                     f"{measured['n_particles']} cells")
             row["plot"] = plot_pdf(phi, {labels[k]: v for k, v in models.items()},
-                                   os.path.join(plot_dir, f"compare_run{r:04d}_pdf.png"), title=title)
+                                   os.path.join(plot_dir, _figures.file_name(f"compare_run{r:04d}_pdf", plot_format)),
+                                   title=title)
         runs.append(row)
     out = {"file": source, "samples": samples, "length_unit": pooled.length_unit, "gap_unit": unit, "runs": runs}
     if plot_dir is not None:
@@ -250,16 +256,38 @@ def compare_runs(pooled, source: str, *, specs=None, unit: str = "rs", load=None
                                                              samples=samples, seed=seed, **sweep_options)
                   for name in sweep_families()}
         points = {labels[k]: v for k, v in per_family.items()}
-        out["plots"] = [
-            plot_variance_plane(os.path.join(plot_dir, "compare_variance.png"),
-                                measured=measured_points[:2], curves=curves, points=points),
-            plot_neighbours(os.path.join(plot_dir, "compare_neighbours.png"),
-                            measured=(measured_points[0], measured_points[2]), curves=curves, points=points),
+        m = measured_points
+        out["plots"] = [row["plot"] for row in runs] + [
+            plot_variance_plane(os.path.join(plot_dir, _figures.file_name("compare_variance", plot_format)),
+                                measured=(m["phi_mean"], m["phi_var"], m["phi_mean_se"], m["phi_var_se"]),
+                                curves=curves, points=points, title=f"σ²(φ̄) of {len(runs)} run(s) of "
+                                f"{os.path.basename(source)} and the granocentric model\n(as the paper's Fig. 5a)"),
+            plot_neighbours(os.path.join(plot_dir, _figures.file_name("compare_neighbours", plot_format)),
+                            measured=(m["phi_mean"], m["n_mean"], m["phi_mean_se"], m["n_mean_se"]),
+                            curves=curves, points=points, title=f"n̄(φ̄) of {len(runs)} run(s) of "
+                            f"{os.path.basename(source)} and the granocentric model\n(as the paper's Fig. 5b)"),
         ]
     return out
 
 
 # ------------------------------------------------------------------------------ plots
+
+#: Marker of each P(s) family, in the order of :data:`~granopack.families.GAP_FAMILIES`.
+_MARKERS = "os^Dv<>ph*"
+
+
+def family_style(label: str) -> dict:
+    """The colour and marker of the P(s) family a legend label names, the same in every figure.
+
+    The family is the label's symbol (``"P^λ(s) sweep"``, ``"P^exp(s) (empirical)"`` and
+    ``"P^exp(s) of run.h5"`` are P^λ and P^exp); its place in
+    :data:`~granopack.families.GAP_FAMILIES` picks matplotlib colour ``C1``... and a marker
+    (``C0`` and black are left to measurements). Returns ``{"color", "marker"}``.
+    """
+    heads = [f.label.partition("(")[0] for f in GAP_FAMILIES.values()]
+    head = label.partition("(")[0].partition(" ")[0]
+    k = heads.index(head) if head in heads else len(heads)
+    return {"color": f"C{1 + k % 9}", "marker": _MARKERS[k % len(_MARKERS)]}
 
 
 def plot_pdf(measured_phi, models: Mapping[str, object], path, *, bins: int = 60, title: str | None = None) -> str:
@@ -271,7 +299,8 @@ def plot_pdf(measured_phi, models: Mapping[str, object], path, *, bins: int = 60
     models : mapping of str to ModelResult or (M,) array_like
         Legend label -> predicted φ samples.
     path : str or os.PathLike
-        PNG to write (folders are created).
+        Figure to write (format from the suffix, :data:`granopack._figures.FORMATS`; folders
+        are created).
     bins : int
         Common bins over the range of all samples.
 
@@ -292,52 +321,71 @@ def plot_pdf(measured_phi, models: Mapping[str, object], path, *, bins: int = 60
     top = None
     if meas is not None:
         dens, _ = np.histogram(meas, bins=edges, density=True)
-        ax.plot(centres, dens, "k--", label=f"measured (N={meas.size})")
+        ax.plot(centres, dens, "k-", lw=1.4, label=f"measured ({meas.size} cells)")
         top = 1.5 * float(dens.max())
-    for marker, (label, a) in zip("os^Dv<>", arrays.items()):
+    for label, a in arrays.items():
         dens, _ = np.histogram(a, bins=edges, density=True)
         off = top is not None and float(dens.max()) > top
-        ax.plot(centres, dens, marker, ms=3.5, mfc="none", ls="",
-                label=_figures.tex(label) + (f" (off scale, up to {dens.max():.3g})" if off else ""))
+        ax.plot(centres, dens, ms=4, mfc="none", ls="", **family_style(label),
+                label=f"model {_figures.tex(label)} ({a.size} cells)"
+                + (f", off scale: up to {dens.max():.3g}" if off else ""))
     if top is not None:
         ax.set_ylim(0.0, top)
     ax.set_xlabel("local area fraction φ (1)")
-    ax.set_ylabel("P(φ) (probability density)")
+    ax.set_ylabel("P(φ) (probability density, 1)")
     if title:
-        ax.set_title(title, fontsize=9)
-    ax.legend(fontsize=7, loc="upper left")
+        ax.set_title(title)
+    ax.legend(loc="best")
     return _figures.save(fig, path)
 
 
-def _xy(obj, y: str) -> tuple[np.ndarray, np.ndarray]:
+def _xy(obj, y: str) -> tuple[np.ndarray, ...]:
+    """(φ̄, y, se of φ̄, se of y) of a curve or point set; NaN errors where none are known."""
     if isinstance(obj, (Sweep, ModelResult)):
-        return np.atleast_1d(obj.phi_mean), np.atleast_1d(getattr(obj, y))
+        return tuple(np.atleast_1d(getattr(obj, k)).astype(float) for k in ("phi_mean", y, "phi_mean_se", y + "_se"))
     if isinstance(obj, (list, tuple)) and obj and all(isinstance(o, ModelResult) for o in obj):
-        return np.array([o.phi_mean for o in obj]), np.array([getattr(o, y) for o in obj])
+        return tuple(np.array([getattr(o, k) for o in obj], float) for k in ("phi_mean", y, "phi_mean_se", y + "_se"))
     try:
-        x, v = obj
-        return np.asarray(x, float).ravel(), np.asarray(v, float).ravel()
+        arrays = [np.asarray(a, float).ravel() for a in obj]
+        if len(arrays) not in (2, 4) or any(a.shape != arrays[0].shape for a in arrays):
+            raise ValueError
     except (TypeError, ValueError):
-        raise InputError(f"a curve must be a Sweep, ModelResult(s) or a pair (phi_mean, {y}), "
-                         f"got {type(obj).__name__}") from None
+        raise InputError(f"a curve must be a Sweep, ModelResult(s), a pair (phi_mean, {y}) or a 4-tuple with their "
+                         f"standard errors, got {type(obj).__name__}") from None
+    nan = np.full_like(arrays[0], np.nan)
+    return tuple(arrays) if len(arrays) == 4 else (arrays[0], arrays[1], nan, nan)
+
+
+def _errorbars(ax, x, v, xe, ve, **style):
+    """Markers with error bars where a standard error is known (finite)."""
+    known = np.isfinite(xe) | np.isfinite(ve)
+    if known.any():
+        return ax.errorbar(x, v, xerr=np.where(np.isfinite(xe), xe, 0), yerr=np.where(np.isfinite(ve), ve, 0),
+                           ls="", elinewidth=0.8, capsize=2, **style)
+    return ax.plot(x, v, ls="", **style)
 
 
 def _plane(y: str, ylabel: str, measured, curves, points, path, title) -> str:
     fig, ax = _figures.figure()
+    mx = my = None
     if measured is not None:
-        mx, my = _xy(measured, y)
-        ax.plot(mx, my, "ks", ms=5, label="measured")
-    for marker, (label, obj) in zip("o+^Dv<>", (points or {}).items()):
-        x, v = _xy(obj, y)
-        ax.plot(x, v, marker, ms=6, ls="", label=_figures.tex(label))
-    for style, (label, obj) in zip(("-", "--", "-.", ":"), (curves or {}).items()):
-        x, v = _xy(obj, y)
-        ax.plot(x, v, style, lw=1.2, label=_figures.tex(label))
-    ax.set_xlabel("φ̄")
+        mx, my, mxe, mye = _xy(measured, y)
+        _errorbars(ax, mx, my, mxe, mye, color="k", marker="s", ms=5, label="measured (± standard error)", zorder=3)
+    for label, obj in (points or {}).items():
+        x, v, xe, ve = _xy(obj, y)
+        style = family_style(label)
+        if mx is not None and x.shape == mx.shape:  # one prediction per measured point: link them
+            for k in range(x.size):
+                ax.plot([mx[k], x[k]], [my[k], v[k]], "-", color=style["color"], lw=0.5, alpha=0.6)
+        _errorbars(ax, x, v, xe, ve, ms=6, mfc="none", label=f"model {_figures.tex(label)}", **style)
+    for dash, (label, obj) in zip(("-", "--", "-.", ":"), (curves or {}).items()):
+        x, v, _, _ = _xy(obj, y)
+        ax.plot(x, v, dash, lw=1.2, color=family_style(label)["color"], label=f"model {_figures.tex(label)}")
+    ax.set_xlabel("mean local area fraction φ̄ (1)")
     ax.set_ylabel(ylabel)
     if title:
         ax.set_title(title)
-    ax.legend(fontsize=8)
+    ax.legend(loc="best")
     return _figures.save(fig, path)
 
 
@@ -348,26 +396,29 @@ def plot_variance_plane(path, *, measured=None, curves: Mapping[str, object] | N
     Parameters
     ----------
     path : str or os.PathLike
-        PNG to write.
-    measured : pair of (K,) array_like, optional
-        Measured (φ̄, σ²) of each run (black squares).
+        Figure to write (format from the suffix).
+    measured : pair or 4-tuple of (K,) array_like, optional
+        Measured (φ̄, σ²) of each run, optionally with their standard errors (black squares
+        with error bars).
     curves : mapping of str to Sweep (or pair of arrays), optional
         Lines, e.g. the δ and exponential sweeps.
-    points : mapping of str to ModelResult, list of ModelResult or pair of arrays, optional
-        Markers, e.g. each family's prediction for each measured run.
+    points : mapping of str to ModelResult, list of ModelResult, pair or 4-tuple of arrays, optional
+        Markers, e.g. each family's prediction for each measured run (with error bars from
+        its standard errors); a family with K points is linked to the K measured ones by thin
+        lines (NaN for a run without a prediction). Colours and markers: :func:`family_style`.
 
     Returns
     -------
     str
     """
-    return _plane("phi_var", "σ²", measured, curves, points, path, title)
+    return _plane("phi_var", "variance σ² of φ (1)", measured, curves, points, path, title)
 
 
 def plot_neighbours(path, *, measured=None, curves: Mapping[str, object] | None = None,
                     points: Mapping[str, object] | None = None, title: str | None = None) -> str:
     """n̄(φ̄), the mean number of neighbours against φ̄ (Fig. 5b); arguments as
     :func:`plot_variance_plane` with n̄ in place of σ²."""
-    return _plane("n_mean", "n̄", measured, curves, points, path, title)
+    return _plane("n_mean", "mean number of neighbours n̄ (1)", measured, curves, points, path, title)
 
 
 def sweep_range(s_mean: float, *, low: float = 0.02, steps: int = 25) -> np.ndarray:

@@ -191,11 +191,11 @@ def plot_fit(result: dict, path, *, title: str | None = None) -> str:
             _draw_line(ax, fit, min(r["phi_mean"] for r in sel), points.get_color(), "--", name)
     _draw_line(ax, result, x_lo, "k", "-", "all points" if key else "fit")
     ax.axhline(0, color="0.6", lw=0.6)
-    ax.set_xlabel("φ̄ (mean local area fraction)")
-    ax.set_ylabel("σ² (variance of φ)")
+    ax.set_xlabel("mean local area fraction φ̄ (1)")
+    ax.set_ylabel("variance σ² of φ (1)")
     if title:
-        ax.set_title(title, fontsize=9)
-    ax.legend(frameon=False, fontsize=7)
+        ax.set_title(title)
+    ax.legend(loc="best")
     return _figures.save(fig, path)
 
 

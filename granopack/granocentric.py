@@ -61,6 +61,7 @@ __all__ = [
     "REDISTRIBUTIONS",
     "Sweep",
     "THETA_C",
+    "moments",
     "simulate",
     "size_distribution",
     "sweep",
@@ -88,7 +89,10 @@ _CHUNK = 16384
 # results
 # --------------------------------------------------------------------------------------------
 
-def _moments(phi: np.ndarray, n: np.ndarray) -> dict[str, float]:
+def moments(phi: np.ndarray, n: np.ndarray) -> dict[str, float]:
+    """φ̄, σ² (population variance) and n̄ of samples `phi`, `n` ((M,) arrays), with the standard
+    errors of independent samples: ``phi_mean_se`` = σ / √M, ``phi_var_se`` = √((m₄ − σ⁴) / M),
+    ``n_mean_se`` (NaN for M < 2). For measured cells, which are correlated, a lower bound."""
     m = phi.size
     mean = float(phi.mean())
     dev = phi - mean
@@ -143,7 +147,7 @@ class ModelResult:
     _stats: dict = field(default=None, repr=False)
 
     def __post_init__(self):
-        object.__setattr__(self, "_stats", _moments(self.phi, self.n))
+        object.__setattr__(self, "_stats", moments(self.phi, self.n))
 
     @property
     def samples(self) -> int:

@@ -1,7 +1,8 @@
 """Figures and the campaign report: σ²(φ̄) with its linear fit, P(φ), P(s), the model families,
 and what the paper says about the same kind of system.
 
-All figures are PNG, drawn with matplotlib's Agg canvas (no display needed).
+Figures are PNG (or PDF / SVG: ``granopack report --plot-format``), drawn with matplotlib's
+Agg canvas (no display needed).
 
 Like with like. The paper's φ(σ² = 0) = 0.842 ± 0.002 is the fit of its *driven* air-table
 experiments (constant pressure CP and constant volume CV); its Lubachevsky–Stillinger (LS)
@@ -26,11 +27,16 @@ from ._constants import (PAPER_DENSE_PHI, PAPER_FIG4_PHI_MEAN, PAPER_INTERCEPT, 
 from .errors import InputError
 from .families import pair_radii, parse_spec
 from .fitting import LineFit, fit_variance_line
+from .granocentric import moments
 
-#: Report figure files, written into the campaign folder (the Fig. 4 pair: see `FIG4_FIGURES`).
-FIGURES = ("variance_plane.png", "model_plane.png", "p_phi.png", "p_s.png", "gap_moments.png")
+#: Report figures (file names without the format's suffix), written into the campaign folder
+#: (the Fig. 4 pair: see `FIG4_FIGURES`).
+FIGURES = ("variance_plane", "model_plane", "p_phi", "p_s", "gap_moments")
 #: The paper's Fig. 4 for the campaign's setting nearest φ̄ = 0.742: P^sim(φ) against P^g(φ), P^sim(s).
-FIG4_FIGURES = ("fig4_p_phi.png", "fig4_p_s.png")
+FIG4_FIGURES = ("fig4_p_phi", "fig4_p_s")
+#: Legend names of the species pairs of P(s), by the number of large disks in the pair
+#: (:meth:`granopack.stats.PooledStats.pair_kinds`).
+PAIR_NAMES = {2: "large–large", 1: "large–small", 0: "small–small"}
 REPORT_NAME = "report.md"
 #: The protocol of points that record none: Lubachevsky–Stillinger growth (both engines).
 DEFAULT_PROTOCOL = "ls"
@@ -39,48 +45,70 @@ CONTACT_RS = 0.01
 
 
 def plot_p_phi(pooled, path, *, bins: int = 50, title: str | None = None) -> str:
-    """P(φ) with P_L and P_S (they add up to P), from a `stats.PooledStats`."""
+    """P(φ) with P_L and P_S (they add up to P), from a `stats.PooledStats`; `path` any of
+    :data:`granopack._figures.FORMATS`."""
     h = pooled.p_phi(bins=bins)
     fig, ax = _figures.figure()
-    ax.plot(h.centres, h.density, "k-", label="P(φ)")
+    ax.plot(h.centres, h.density, "k-", label="P(φ), all cells")
     if pooled.large.any():
-        ax.plot(h.centres, h.parts["large"], "--", label="P_L(φ)")
-        ax.plot(h.centres, h.parts["small"], ":", label="P_S(φ)")
-    ax.set_xlabel("φ")
-    ax.set_ylabel("P(φ)")
-    ax.set_title(title or f"φ̄ = {pooled.phi_mean:.4f}, σ² = {pooled.phi_var:.3g}  ({pooled.n_particles} cells)",
-                 fontsize=9)
-    ax.legend(frameon=False)
+        ax.plot(h.centres, h.parts["large"], "--", color="C0", label="P_L(φ), large disks (part of P)")
+        ax.plot(h.centres, h.parts["small"], ":", color="C3", label="P_S(φ), small disks (part of P)")
+    ax.set_xlabel("local area fraction φ (1)")
+    ax.set_ylabel("P(φ) (probability density, 1)")
+    ax.set_title(title or f"P(φ) of {pooled.n_particles} cells: φ̄ = {pooled.phi_mean:.4f}, "
+                 f"σ² = {pooled.phi_var:.3g}")
+    ax.legend(loc="best")
     return _figures.save(fig, path)
 
 
-def plot_p_s(curves: dict, path, *, bins: int = 50, by_species: bool = False) -> str:
-    """P(s / r_S) on a log scale: one line per labelled `stats.PooledStats` in `curves`
-    (with `by_species`, also one per species pair of each)."""
+def _log_density(ax, edges, values, total: int, style: str, **kw) -> None:
+    """P(s) of `values` on `edges`, normalised by `total` samples, drawn without its empty bins
+    (a log axis would show them as spikes to −∞)."""
+    counts, _ = np.histogram(values, bins=edges)
+    density = counts / (total * np.diff(edges))
+    centres = 0.5 * (edges[1:] + edges[:-1])
+    ax.plot(centres[counts > 0], density[counts > 0], style, **kw)
+
+
+def plot_p_s(curves: dict, path, *, bins: int = 50, by_species: bool = False, title: str | None = None) -> str:
+    """P(s / r_S) on a log scale, empty bins left out: one line per labelled `stats.PooledStats`
+    in `curves` (with `by_species`, also its parts by species pair: large–large, large–small,
+    small–small, :data:`PAIR_NAMES`); `path` any of :data:`granopack._figures.FORMATS`."""
     fig, ax = _figures.figure()
-    for label, pooled in curves.items():
-        h = pooled.p_s(bins=bins)
-        ax.plot(h.centres, h.density, "-", label=label)
-        if by_species and len(h.parts) > 1:
+    for k, (label, pooled) in enumerate(curves.items()):
+        s = pooled.gaps / pooled.r_small
+        edges = pooled.p_s(bins=bins).edges  # its bins (a lattice's single gap value included)
+        colour = "k" if len(curves) == 1 else f"C{k}"
+        _log_density(ax, edges, s, s.size, "-", color=colour, lw=1.4, label=f"{label}: all pairs ({s.size} gaps)")
+        kinds = pooled.pair_kinds()
+        if by_species and np.unique(kinds[kinds >= 0]).size > 1:
             prefix = f"{label}: " if len(curves) > 1 else ""
-            for name, part in h.parts.items():
-                ax.plot(h.centres, part, "--", lw=0.8, label=f"{prefix}types {name} (part of P)")
+            for dash, kind in zip(("--", "-.", ":"), (2, 1, 0)):
+                if np.any(kinds == kind):
+                    _log_density(ax, edges, s[kinds == kind], s.size, dash, lw=0.9,
+                                 **({"color": colour} if len(curves) > 1 else {}),
+                                 label=f"{prefix}{PAIR_NAMES[kind]} (part of P)")
     ax.set_yscale("log")
-    ax.set_xlabel("s / r_S")
-    ax.set_ylabel("P(s / r_S)")
-    ax.legend(frameon=False, fontsize=8)
+    ax.set_xlabel("edge-to-edge gap s / r_S (1)")
+    ax.set_ylabel("P(s / r_S) (probability density, 1)")
+    if title:
+        ax.set_title(title)
+    ax.legend(loc="best")
     return _figures.save(fig, path)
 
 
-def campaign_report(folder) -> dict:
-    """Write the report of a campaign folder: the PNG figures and ``report.md``.
+def campaign_report(folder, *, plot_format: str = _figures.FORMATS[0]) -> dict:
+    """Write the report of a campaign folder: the figures (in `plot_format`, one of
+    :data:`granopack._figures.FORMATS`) and ``report.md``.
 
     Reads ``<folder>/campaign.h5``. Returns the summary (the ``granopack report --json``
     object): ``points``, ``intercept``, ``intercept_err``, ``slope``, ``slope_err``,
     ``failed``, ``figures``, ``report``, ``by_mu`` (the same fit for each friction with at
     least three points), ``runs`` (per point ``phi_target``, ``mu``, ``seed``, ``protocol``,
-    ``phi_mean``, ``phi_var``, ``s_mean_rs``, ``s_std_rs``, ``n_mean``, ``key``, ``replica``,
-    and the model's ``phi_mean``/``phi_var``/``n_mean``/``s_mean_rs`` per gap spec),
+    ``phi_mean``, ``phi_var`` (with ``phi_mean_se``, ``phi_var_se``: standard errors of
+    independent cells, a lower bound), ``s_mean_rs``, ``s_std_rs``, ``n_mean``, ``key``,
+    ``replica``, and the model's ``phi_mean``/``phi_var`` (with their ``_se``)/``n_mean``/
+    ``s_mean_rs`` per gap spec),
     ``protocols`` (those of the points), ``paper`` (per protocol: the paper's system,
     whether its 0.842 ± 0.002 is a reference for this fit, and its statements set beside
     these results, :func:`paper_statements`) and ``fig4`` (:func:`fig4_section`).
@@ -92,16 +120,19 @@ def campaign_report(folder) -> dict:
     attrs, points, failures = read_campaign(folder / "campaign.h5")
     if not points:
         raise InputError(f"{folder}: no finished points yet; nothing to report")
+    names = [_figures.file_name(stem, plot_format) for stem in FIGURES]
     runs = []
     for p in points:
         pooled = p.analysis.pooled
+        se = moments(pooled.phi, pooled.neighbours)
         runs.append({
             "key": p.key, "phi_target": float(p.meta["phi_target"]), "mu": float(p.meta["mu"]),
             "seed": int(p.meta["seed"]), "replica": int(p.meta["replica"]), "protocol": protocol_of(p),
             "phi_global": float(p.meta["phi_global"]), "max_overlap_rs": float(p.meta["max_overlap_rs"]),
-            "phi_mean": pooled.phi_mean, "phi_var": pooled.phi_var, "s_mean_rs": pooled.s_mean_rs,
+            "phi_mean": pooled.phi_mean, "phi_var": pooled.phi_var, "phi_mean_se": se["phi_mean_se"],
+            "phi_var_se": se["phi_var_se"], "s_mean_rs": pooled.s_mean_rs,
             "s_std_rs": pooled.s_std_rs, "n_mean": pooled.n_mean, "n_particles": pooled.n_particles,
-            "model": {f: {"phi_mean": float(m["phi_mean"]), "phi_var": float(m["phi_var"]),
+            "model": {f: {**{k: float(m[k]) for k in ("phi_mean", "phi_var", "phi_mean_se", "phi_var_se")},
                           "n_mean": float(m["n_mean"]), "s_mean_rs": float(m["gap_mean"]) / pooled.r_small}
                       for f, m in p.models.items()},
         })
@@ -109,26 +140,28 @@ def campaign_report(folder) -> dict:
     y = np.array([r["phi_var"] for r in runs])
     fit = fit_variance_line(x, y) if len(runs) >= 2 and np.ptp(x) > 0 else None
     protocols = sorted({r["protocol"] for r in runs})
-    figures = [_variance_figure(runs, fit, folder / FIGURES[0], protocols)]
+    figures = [_variance_figure(runs, fit, folder / names[0], protocols)]
     families = list(dict.fromkeys(f for r in runs for f in r["model"]))
     figures.append(plot_variance_plane(
-        folder / FIGURES[1], measured=(x, y),
-        points={_family_label(f): (np.array([r["model"][f]["phi_mean"] for r in runs if f in r["model"]]),
-                                   np.array([r["model"][f]["phi_var"] for r in runs if f in r["model"]]))
-                for f in families},
-        title=f"granocentric model, {len(families)} P(s) families, against the measured points"))
+        folder / names[1], measured=tuple(np.array([r[k] for r in runs]) for k in _PLANE_KEYS),
+        points={_family_label(f): tuple(np.array([r["model"][f][k] if f in r["model"] else math.nan for r in runs])
+                                        for k in _PLANE_KEYS) for f in families},
+        title=f"σ²(φ̄) of {len(runs)} packings and the granocentric model's predictions for each\n"
+              f"(as the paper's Fig. 5a; thin lines join a packing to its predictions)"))
     order = np.argsort(x)
     median = points[order[len(order) // 2]]
     pooled = median.analysis.pooled
     bins = median.analysis.parameters.get("analysis", {})
-    figures.append(plot_p_phi(pooled, folder / FIGURES[2], bins=bins.get("phi_bins", 50),
-                              title=f"median point: {_describe(median)}\n"
-                                    f"φ̄ = {pooled.phi_mean:.4f}, σ² = {pooled.phi_var:.3g}"))
+    figures.append(plot_p_phi(pooled, folder / names[2], bins=bins.get("phi_bins", 50),
+                              title=f"P(φ) of the median packing ({_describe(median)})\n"
+                                    f"{pooled.n_particles} cells: φ̄ = {pooled.phi_mean:.4f}, σ² = {pooled.phi_var:.3g}"))
     lo, hi = points[order[0]], points[order[-1]]
-    figures.append(plot_p_s({f"φ̄ = {p.analysis.pooled.phi_mean:.3f} ({_describe(p)})": p.analysis.pooled
-                             for p in (lo, hi)}, folder / FIGURES[3], bins=bins.get("gap_bins", 50)))
-    figures.append(_gap_figure(runs, folder / FIGURES[4]))
-    fig4 = fig4_section(points, folder, phi_bins=bins.get("phi_bins", 50), gap_bins=bins.get("gap_bins", 50))
+    figures.append(plot_p_s({f"φ̄ = {p.analysis.pooled.phi_mean:.3f}": p.analysis.pooled for p in (lo, hi)},
+                            folder / names[3], bins=bins.get("gap_bins", 50),
+                            title=f"P(s) of the loosest and densest packings\n({_describe(lo)}; {_describe(hi)})"))
+    figures.append(_gap_figure(runs, folder / names[4]))
+    fig4 = fig4_section(points, folder, phi_bins=bins.get("phi_bins", 50), gap_bins=bins.get("gap_bins", 50),
+                        plot_format=plot_format)
     figures += fig4["figures"]
     by_mu = {}
     for mu in sorted({r["mu"] for r in runs}):
@@ -155,8 +188,12 @@ def campaign_report(folder) -> dict:
         "protocols": protocols, "paper": paper, "fig4": {k: v for k, v in fig4.items() if k != "figures"},
         "figures": [str(f) for f in figures], "report": str(folder / REPORT_NAME), "runs": runs,
     }
-    _write_markdown(folder / REPORT_NAME, summary, fit, families, fig4)
+    _write_markdown(folder / REPORT_NAME, summary, fit, families, fig4, [Path(f).name for f in figures])
     return summary
+
+
+#: The keys of a point (measured or predicted) in the variance plane: φ̄, σ² and their standard errors.
+_PLANE_KEYS = ("phi_mean", "phi_var", "phi_mean_se", "phi_var_se")
 
 
 def protocol_of(point) -> str:
@@ -166,8 +203,9 @@ def protocol_of(point) -> str:
 
 
 def _describe(point) -> str:
+    """The setting of a point as a person names it: target Φ, friction and replica (not the seed)."""
     m = point.meta
-    return f"Φ = {float(m['phi_target']):g}, μ = {float(m['mu']):g}, seed {int(m['seed'])}"
+    return f"Φ = {float(m['phi_target']):g}, μ = {float(m['mu']):g}, replica {int(m['replica'])}"
 
 
 def _family_label(family: str) -> str:
@@ -212,7 +250,8 @@ def _pooled_gaps_rs(points) -> tuple[np.ndarray, dict]:
     return s, {"large–large": n_large == 2, "large–small": n_large == 1, "small–small": n_large == 0}
 
 
-def fig4_section(points, folder, *, phi_bins: int = 50, gap_bins: int = 50) -> dict:
+def fig4_section(points, folder, *, phi_bins: int = 50, gap_bins: int = 50,
+                 plot_format: str = _figures.FORMATS[0]) -> dict:
     """The paper's Fig. 4 for this campaign: P^sim(φ) against the model's P^g(φ) (Fig. 4a–c)
     and P^sim(s) by species pair (Fig. 4d), for the setting whose φ̄ is nearest 0.742.
 
@@ -229,7 +268,7 @@ def fig4_section(points, folder, *, phi_bins: int = 50, gap_bins: int = 50) -> d
         0.10 for the measurement itself); ``s_peak_rs`` and ``s_peak_bin_rs`` (centre and edges
         of the highest bin of P^sim(s / r_S), ``gap_bins`` bins up to max(1, the 99.9th
         percentile)), ``peak_at_zero`` (that bin holds s = 0), ``contact_fraction`` (gaps s < ``CONTACT_RS`` r_S, negative ones
-        included); ``figures`` (the two PNGs).
+        included); ``figures`` (the two figures, :data:`FIG4_FIGURES` in `plot_format`).
     """
     from .compare import compare, plot_pdf
 
@@ -252,10 +291,12 @@ def fig4_section(points, folder, *, phi_bins: int = 50, gap_bins: int = 50) -> d
              f"{phi.size} cells: φ̄ = {phi.mean():.4f}")
     folder = Path(folder)
     fig_phi = plot_pdf(phi, {_family_label(f): np.concatenate([p.models[f]["phi"] for p in chosen if f in p.models])
-                             for f in families}, folder / FIG4_FIGURES[0], bins=phi_bins,
-                       title=f"as the paper's Fig. 4c: measured $P^{{sim}}(φ)$ and the model's $P^{{g}}(φ)$\n{where}")
-    fig_s, (peak_lo, peak_hi) = _fig4_gap_figure(s, parts, folder / FIG4_FIGURES[1], gap_bins,
-                                   title=f"as the paper's Fig. 4d: $P^{{sim}}(s)$ by species pair\n{where}")
+                             for f in families}, folder / _figures.file_name(FIG4_FIGURES[0], plot_format),
+                       bins=phi_bins,
+                       title=f"Measured $P^{{sim}}(φ)$ and the model's $P^{{g}}(φ)$, as the paper's Fig. 4c\n{where}")
+    fig_s, (peak_lo, peak_hi) = _fig4_gap_figure(s, parts, folder / _figures.file_name(FIG4_FIGURES[1], plot_format),
+                                                 gap_bins,
+                                                 title=f"$P^{{sim}}(s)$ by species pair, as the paper's Fig. 4d\n{where}")
     return {"phi_target": float(head["phi_target"]), "mu": float(head["mu"]), "protocol": protocol_of(chosen[0]),
             "points": [p.key for p in chosen], "phi_mean": float(phi.mean()), "phi_var": float(phi.var()),
             "n_cells": int(phi.size), "models": models, "s_peak_rs": 0.5 * (peak_lo + peak_hi),
@@ -268,21 +309,16 @@ def _fig4_gap_figure(s, parts: dict, path, bins: int, *, title: str) -> tuple[st
     path and the edges of the highest bin (s / r_S)."""
     top = max(float(np.quantile(s, 0.999)), 1.0)
     edges = np.linspace(min(float(s.min()), 0.0), top, bins + 1)
-    width = np.diff(edges)
-    centres = 0.5 * (edges[1:] + edges[:-1])
     counts, _ = np.histogram(s, bins=edges)
-    density = counts / (s.size * width)
     fig, ax = _figures.figure()
-    keep = counts > 0
-    ax.plot(centres[keep], density[keep], "k-", lw=1.4, label=f"all pairs ({s.size} gaps)")
+    _log_density(ax, edges, s, s.size, "k-", lw=1.4, label=f"all pairs ({s.size} gaps)")
     for style, (name, mask) in zip(("--", "-.", ":"), parts.items()):
-        c, _ = np.histogram(s[mask], bins=edges)
-        ax.plot(centres[c > 0], (c / (s.size * width))[c > 0], style, lw=1, label=f"{name} (part of P)")
+        _log_density(ax, edges, s[mask], s.size, style, lw=1, label=f"{name} (part of P)")
     ax.set_yscale("log")
     ax.set_xlabel("edge-to-edge gap s / r_S (1)")
-    ax.set_ylabel("P(s / r_S) (probability density)")
-    ax.set_title(title, fontsize=9)
-    ax.legend(frameon=False, fontsize=8)
+    ax.set_ylabel("P(s / r_S) (probability density, 1)")
+    ax.set_title(title)
+    ax.legend(loc="best")
     k = int(np.argmax(counts))
     return _figures.save(fig, path), (float(edges[k]), float(edges[k + 1]))
 
@@ -442,8 +478,9 @@ def _variance_figure(runs, fit: LineFit | None, path, protocols) -> str:
     fig, ax = _figures.figure()
     for marker, mu in zip("os^Dv<>", sorted({r["mu"] for r in runs})):
         sel = [r for r in runs if r["mu"] == mu]
-        ax.plot([r["phi_mean"] for r in sel], [r["phi_var"] for r in sel], marker, ls="", ms=6, mfc="none",
-                label=f"μ = {mu:g}")
+        ax.errorbar([r["phi_mean"] for r in sel], [r["phi_var"] for r in sel], xerr=[r["phi_mean_se"] for r in sel],
+                    yerr=[r["phi_var_se"] for r in sel], fmt=marker, ms=6, mfc="none", elinewidth=0.8, capsize=2,
+                    label=f"μ = {mu:g}")
     if fit is not None:
         xs = np.linspace(min(r["phi_mean"] for r in runs), fit.intercept, 50)
         ax.plot(xs, fit.slope * xs + fit.offset, "k-", lw=1,
@@ -452,8 +489,8 @@ def _variance_figure(runs, fit: LineFit | None, path, protocols) -> str:
     ax.set_xlabel("mean local area fraction φ̄ (1)")
     ax.set_ylabel("variance σ² of φ (1)")
     names = ", ".join(PAPER_SYSTEMS[p].name if p in PAPER_SYSTEMS else p for p in protocols)
-    ax.set_title(f"σ²(φ̄) of this campaign's packings ({names})", fontsize=9)
-    ax.legend(frameon=False, fontsize=8)
+    ax.set_title(f"σ²(φ̄) of this campaign's packings\n({names}; error bars: standard errors)")
+    ax.legend(loc="best")
     return _figures.save(fig, path)
 
 
@@ -462,15 +499,18 @@ def _gap_figure(runs, path) -> str:
     for marker, mu in zip("os^Dv<>", sorted({r["mu"] for r in runs})):
         sel = [r for r in runs if r["mu"] == mu]
         x = [r["phi_mean"] for r in sel]
-        line, = ax.plot(x, [r["s_mean_rs"] for r in sel], marker, mfc="none", label=f"s̄ / r_S, μ = {mu:g}")
-        ax.plot(x, [r["s_std_rs"] for r in sel], marker, color=line.get_color(), label=f"std(s) / r_S, μ = {mu:g}")
-    ax.set_xlabel("φ̄")
-    ax.set_ylabel("gap / r_S")
-    ax.legend(frameon=False)
+        line, = ax.plot(x, [r["s_mean_rs"] for r in sel], marker, ls="", mfc="none", label=f"mean s̄, μ = {mu:g}")
+        ax.plot(x, [r["s_std_rs"] for r in sel], marker, ls="", color=line.get_color(),
+                label=f"standard deviation of s, μ = {mu:g}")
+    ax.set_xlabel("mean local area fraction φ̄ (1)")
+    ax.set_ylabel("edge-to-edge gap / r_S (1)")
+    ax.set_title("Mean and spread of the gaps s of each packing (open: mean, filled: standard deviation)")
+    ax.legend(loc="center left", bbox_to_anchor=(1.02, 0.5), frameon=False)
     return _figures.save(fig, path)
 
 
-def _write_markdown(path: Path, summary: dict, fit: LineFit | None, families: list[str], fig4: dict) -> None:
+def _write_markdown(path: Path, summary: dict, fit: LineFit | None, families: list[str], fig4: dict,
+                    figures: list[str]) -> None:
     lines = [f"# Campaign {summary['campaign']}", ""]
     lines.append(f"{summary['points']} of {summary['planned']} points finished, {summary['failed']} failed.")
     lines.append("")
@@ -514,7 +554,7 @@ def _write_markdown(path: Path, summary: dict, fit: LineFit | None, families: li
               f"{m['low_tail']:.3f} |" for f, m in fig4["models"].items()]
     lines += ["", f"The highest bin of P^sim(s / r_S) is [{fig4['s_peak_bin_rs'][0]:.3g}, {fig4['s_peak_bin_rs'][1]:.3g}); "
               f"{100 * fig4['contact_fraction']:.1f} % of the gaps are below {CONTACT_RS} r_S.", ""]
-    lines += [f"![{name}]({name})" for name in FIGURES + FIG4_FIGURES] + [""]
+    lines += [f"![{name}]({name})" for name in figures] + [""]
     head = ["Φ target", "μ", "seed", "φ̄", "σ²", "s̄/r_S", "std(s)/r_S"] + [f"σ² model, {f}" for f in families]
     lines += ["## Points", "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in summary["runs"]:

@@ -1,11 +1,12 @@
 """Figures of the paper's measurements of P(s): by species pair (peak and knee marked) and by bond direction.
 
-PNG files written by ``granopack analyze --plot DIR`` beside ``p_phi.png`` and ``p_s.png``:
+Figures written by ``granopack analyze --plot DIR`` beside ``p_phi`` and ``p_s`` (PNG, PDF or
+SVG: ``--plot-format``):
 
-- ``p_s_pairs.png``: left, the kernel density estimate of P(s / r_S | pair) near contact
+- ``p_s_pairs``: left, the kernel density estimate of P(s / r_S | pair) near contact
   (−0.05 to 0.3 r_S) for all pairs and each species pair, normalised within the pair, with
   ``s_max`` marked; right, P(s / r_S) over the whole range on a log scale with the knee marked.
-- ``p_s_sectors.png``: P(s / r_S) in each angular sector of the bond direction (as the isotropy
+- ``p_s_sectors``: P(s / r_S) in each angular sector of the bond direction (as the isotropy
   test cuts them), with the test's p-value.
 """
 from __future__ import annotations
@@ -20,25 +21,28 @@ from .stats import ISOTROPY_SECTORS, PAIRS, PEAK_BANDWIDTH_RS, bond_sectors, gap
 
 __all__ = ["FIGURES", "write_figures", "plot_p_s_pairs", "plot_p_s_sectors"]
 
-#: The files :func:`write_figures` writes.
-FIGURES = ("p_s_pairs.png", "p_s_sectors.png")
+#: The files :func:`write_figures` writes (without the format's suffix).
+FIGURES = ("p_s_pairs", "p_s_sectors")
 
 _PAIR_NAMES = {"LL": "large–large", "LS": "large–small", "SS": "small–small"}
 
 
-def write_figures(pooled, folder, summary: dict, *, bins: int = 50) -> list[str]:
-    """Write :data:`FIGURES` into `folder` for a `stats.PooledStats` with gaps; `summary` its
+def write_figures(pooled, folder, summary: dict, *, bins: int = 50, plot_format: str = _figures.FORMATS[0]) -> list[str]:
+    """Write :data:`FIGURES` (in `plot_format`, one of :data:`granopack._figures.FORMATS`) into
+    `folder` for a `stats.PooledStats` with gaps; `summary` its
     :meth:`~granopack.stats.PooledStats.summary` (the marked values). Returns the paths."""
-    paths = [plot_p_s_pairs(pooled, os.path.join(folder, FIGURES[0]), summary, bins=bins)]
+    paths = [plot_p_s_pairs(pooled, os.path.join(folder, _figures.file_name(FIGURES[0], plot_format)), summary,
+                            bins=bins)]
     if np.isfinite(pooled.gap_angles).all():
-        paths.append(plot_p_s_sectors(pooled, os.path.join(folder, FIGURES[1]), summary, bins=bins))
+        paths.append(plot_p_s_sectors(pooled, os.path.join(folder, _figures.file_name(FIGURES[1], plot_format)),
+                                      summary, bins=bins))
     return paths
 
 
 def plot_p_s_pairs(pooled, path, summary: dict, *, bins: int = 50,
                    bandwidth: float = PEAK_BANDWIDTH_RS) -> str:
     """P(s / r_S) near contact by species pair with s_max, and over its whole range with the knee."""
-    fig, ax = _figures.figure(9.5, 3.8)
+    fig, ax = _figures.figure(2 * _figures.SIZE[0], _figures.SIZE[1])
     ax.remove()
     near, far = fig.subplots(1, 2)
     s = pooled.gaps / pooled.r_small
@@ -53,10 +57,10 @@ def plot_p_s_pairs(pooled, path, summary: dict, *, bins: int = 50,
                           label=f"{label}: s_max = {peak:.3g} r_S")
         if peak is not None and math.isfinite(peak):
             near.axvline(peak, color=line.get_color(), ls=":", lw=0.8)
-    near.set_xlabel("s / r_S")
-    near.set_ylabel("P(s / r_S | pair) (kernel estimate)")
-    near.set_title(f"near contact (bandwidth {bandwidth:g} r_S)", fontsize=9)
-    near.legend(frameon=False, fontsize=7)
+    near.set_xlabel("edge-to-edge gap s / r_S (1)")
+    near.set_ylabel("P(s / r_S | pair) (kernel estimate, 1)")
+    near.set_title(f"Near contact, by species pair (kernel bandwidth {bandwidth:g} r_S)")
+    near.legend(loc="best")
     h = pooled.p_s(bins=bins)
     keep = h.density > 0
     far.plot(h.centres[keep], h.density[keep], "k.-", lw=0.8, label="P(s / r_S), all pairs")
@@ -66,10 +70,10 @@ def plot_p_s_pairs(pooled, path, summary: dict, *, bins: int = 50,
     else:
         far.plot([], [], " ", label="no knee found")
     far.set_yscale("log")
-    far.set_xlabel("s / r_S")
-    far.set_ylabel("P(s / r_S)")
-    far.set_title("whole range", fontsize=9)
-    far.legend(frameon=False, fontsize=7)
+    far.set_xlabel("edge-to-edge gap s / r_S (1)")
+    far.set_ylabel("P(s / r_S) (probability density, 1)")
+    far.set_title("Whole range (empty bins left out)")
+    far.legend(loc="best")
     return _figures.save(fig, path)
 
 
@@ -91,10 +95,10 @@ def plot_p_s_sectors(pooled, path, summary: dict, *, bins: int = 50, sectors: in
         ax.plot(centres[keep], density[keep], "-", lw=0.9,
                 label=f"bonds at {k * width - width / 2:g}° to {k * width + width / 2:g}° ({values.size})")
     ax.set_yscale("log")
-    ax.set_xlabel("s / r_S")
-    ax.set_ylabel("P(s / r_S | sector)")
+    ax.set_xlabel("edge-to-edge gap s / r_S (1)")
+    ax.set_ylabel("P(s / r_S | sector) (probability density, 1)")
     p = summary.get("isotropy_p")
-    ax.set_title("bond direction from the x axis; isotropy χ² p = "
-                 + ("n/a" if p is None or not math.isfinite(p) else f"{p:.3g}"), fontsize=9)
-    ax.legend(frameon=False, fontsize=7)
+    ax.set_title("P(s) by bond direction from the x axis (number of bonds)\nisotropy χ² test: p = "
+                 + ("n/a" if p is None or not math.isfinite(p) else f"{p:.3g}"))
+    ax.legend(loc="best")
     return _figures.save(fig, path)

@@ -63,7 +63,7 @@ def test_a_file_without_the_measurements_is_still_read(tmp_path, pooled):
 
 def test_figures_are_pngs(tmp_path, pooled):
     paths = write_figures(pooled, tmp_path, pooled.summary())
-    assert [p.rsplit("/", 1)[1] for p in paths] == list(FIGURES)
+    assert [p.rsplit("/", 1)[1] for p in paths] == [f"{name}.png" for name in FIGURES]
     for p in paths:
         data = open(p, "rb").read()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 5000

@@ -4,12 +4,37 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 from typing import Any, Callable
+
+from ..errors import InputError
 
 
 def add_json_flag(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print one JSON object on stdout instead of a table")
+
+
+def check_plot_folder(folder: str) -> None:
+    """--plot DIR must be a folder or creatable as one; checked before any work is done."""
+    if os.path.exists(folder):
+        if not os.path.isdir(folder):
+            raise InputError(f"--plot {folder} is a file; expected a folder for the figures")
+        return
+    parent = os.path.dirname(os.path.abspath(folder))
+    while not os.path.exists(parent):
+        parent = os.path.dirname(parent)
+    if not os.path.isdir(parent):
+        raise InputError(f"--plot {folder}: cannot create the folder: {parent} is not a folder")
+
+
+def add_plot_format_flag(parser: argparse.ArgumentParser) -> None:
+    """``--plot-format``: the file format of every figure the command writes (granopack._figures.FORMATS)."""
+    from .._figures import FORMATS
+
+    parser.add_argument("--plot-format", choices=FORMATS, default=FORMATS[0],
+                        help=f"file format of the figures: {', '.join(FORMATS)} (default {FORMATS[0]}: "
+                        "960 x 720 pixels; pdf and svg are vector files for a paper)")
 
 
 def print_json(obj: Any) -> None:

@@ -13,7 +13,7 @@ from ..io.frames import frames_text
 from ..io.registry import options_json
 from ..fitting import check_label
 from ..stats import CONTACT_THRESHOLD_RS, PEAK_BANDWIDTH_RS, analyze, parse_region
-from ._common import add_json_flag, number, print_json, print_table
+from ._common import add_json_flag, add_plot_format_flag, check_plot_folder, number, print_json, print_table
 
 #: Table labels of the summary keys, in order.
 LABELS = {
@@ -76,6 +76,7 @@ def add_parser(sub) -> None:
                    help="a label stored with -o (parameters 'label'); 'granopack fit --group-by label' groups by it")
     p.add_argument("--plot", metavar="DIR", help="write P(phi) (with P_L and P_S), P(s), P(s) by species pair "
                    "(s_max and the knee marked) and P(s) by bond direction as PNGs into DIR")
+    add_plot_format_flag(p)
     p.add_argument("--bins", type=number(int, 1, 10_000), default=50, help="histogram bins of the plots (default 50)")
     p.add_argument("--jobs", type=number(int, 1, 1024), default=1, metavar="N",
                    help="worker processes for the tessellations (default 1)")
@@ -136,19 +137,6 @@ def _caught_warnings():
         warnings.showwarning = previous
 
 
-def _check_plot_folder(folder: str) -> None:
-    """--plot DIR must be a folder or creatable as one; checked before any work is done."""
-    if os.path.exists(folder):
-        if not os.path.isdir(folder):
-            raise InputError(f"--plot {folder} is a file; expected a folder for the PNGs")
-        return
-    parent = os.path.dirname(os.path.abspath(folder))
-    while not os.path.exists(parent):
-        parent = os.path.dirname(parent)
-    if not os.path.isdir(parent):
-        raise InputError(f"--plot {folder}: cannot create the folder: {parent} is not a folder")
-
-
 def run(args: argparse.Namespace) -> int:
     if args.label is not None:
         check_label(args.label)
@@ -164,7 +152,7 @@ def run(args: argparse.Namespace) -> int:
         if not os.path.isdir(folder):
             raise InputError(f"-o {args.output}: folder {folder} does not exist")
     if args.plot is not None:
-        _check_plot_folder(args.plot)
+        check_plot_folder(args.plot)
     hashes = {}
     if args.output is not None:
         from ..store import sha256_file
@@ -199,19 +187,24 @@ def run(args: argparse.Namespace) -> int:
                       "contact_threshold_rs": args.contact_threshold, "peak_bandwidth_rs": args.peak_bandwidth,
                       **options_json(_reader_options(args))}
         write_analysis(args.output, pooled, parameters=parameters, hashes=hashes, summary=summary)
-    if args.plot is not None:
-        write_plots(pooled, args.plot, bins=args.bins, summary=summary)
+    plots = None if args.plot is None else write_plots(pooled, args.plot, bins=args.bins, summary=summary,
+                                                         plot_format=args.plot_format)
     if args.json:
-        print_json(summary)
+        print_json(summary if plots is None else {**summary, "plots": plots})
     else:
         print_table([(f"{LABELS[k]} ({sub})" if sub else LABELS[k], v) for k, value in summary.items()
                      for sub, v in (value.items() if isinstance(value, dict) else [(None, value)])], file=sys.stdout)
+        for path in plots or []:
+            print(f"plot {path}")
     return 0
 
 
-def write_plots(pooled, folder: str, *, bins: int = 50, summary: dict | None = None) -> list[str]:
-    """Write ``p_phi.png`` (P(φ), P_L, P_S), ``p_s.png`` (P(s/r_S), all and per species pair) and
-    the figures of :func:`granopack.stats_figures.write_figures` (`summary`: the measurements to mark)."""
+def write_plots(pooled, folder: str, *, bins: int = 50, summary: dict | None = None,
+                plot_format: str = "png") -> list[str]:
+    """Write ``p_phi`` (P(φ), P_L, P_S), ``p_s`` (P(s/r_S), all and per species pair) and the
+    figures of :func:`granopack.stats_figures.write_figures` (`summary`: the measurements to
+    mark), in `plot_format` (png, pdf or svg). Returns every path written."""
+    from .._figures import file_name
     from ..report import plot_p_phi, plot_p_s
     from ..stats_figures import write_figures
 
@@ -221,11 +214,13 @@ def write_plots(pooled, folder: str, *, bins: int = 50, summary: dict | None = N
     except OSError as exc:
         raise InputError(f"--plot {folder}: cannot create the folder: {exc.strerror or exc}") from None
     try:
-        paths = [plot_p_phi(pooled, os.path.join(folder, "p_phi.png"), bins=bins)]
+        paths = [plot_p_phi(pooled, os.path.join(folder, file_name("p_phi", plot_format)), bins=bins)]
         if pooled.n_pairs:
             label = f"s̄ = {pooled.s_mean_rs:.3g} r_S, std = {pooled.s_std_rs:.3g} r_S"
-            paths.append(plot_p_s({label: pooled}, os.path.join(folder, "p_s.png"), bins=bins, by_species=True))
-            paths += write_figures(pooled, folder, pooled.summary() if summary is None else summary, bins=bins)
+            paths.append(plot_p_s({label: pooled}, os.path.join(folder, file_name("p_s", plot_format)), bins=bins,
+                                  by_species=True, title=f"P(s) of {pooled.n_pairs} gaps between neighbours"))
+            paths += write_figures(pooled, folder, pooled.summary() if summary is None else summary, bins=bins,
+                                   plot_format=plot_format)
     except BaseException:
         if created and not os.listdir(folder):  # a full disk: leave no empty folder of ours behind
             os.rmdir(folder)

@@ -5,10 +5,10 @@ import argparse
 import os
 
 from .._constants import PAPER_INTERCEPT
-from ..errors import InputError
-from ._common import add_json_flag, print_json, print_table
+from .._figures import file_name
+from ._common import add_json_flag, add_plot_format_flag, check_plot_folder, print_json, print_table
 
-FIGURE = "fit.png"
+FIGURE = "fit"
 
 
 def add_parser(sub) -> None:
@@ -27,7 +27,9 @@ def add_parser(sub) -> None:
                    "parameter (mu, phi_target, seed, engine, ...) or an analysis parameter (label, from "
                    "'granopack analyze --label', region, ...)")
     p.add_argument("--plot", metavar="DIR",
-                   help=f"write {FIGURE} (sigma^2 against phi_mean, points and lines) into DIR")
+                   help=f"write {FIGURE}.png (or .pdf, .svg: --plot-format; sigma^2 against phi_mean, points and "
+                   "lines) into DIR")
+    add_plot_format_flag(p)
     add_json_flag(p)
     p.set_defaults(run=run)
 
@@ -36,13 +38,15 @@ def run(args: argparse.Namespace) -> int:
     from ..fitting import fit_summaries, plot_fit
     from ..store import read_summaries
 
-    if args.plot is not None and os.path.exists(args.plot) and not os.path.isdir(args.plot):
-        raise InputError(f"--plot {args.plot} is a file; expected a folder for {FIGURE}")
+    if args.plot is not None:
+        check_plot_folder(args.plot)
     records = [r for name in args.inputs for r in read_summaries(name)]
     result = fit_summaries(records, args.group_by)
     if args.plot is not None:
-        result["figure"] = plot_fit(result, os.path.join(args.plot, FIGURE),
-                                    title=f"{result['points']} points from {len(args.inputs)} file(s)")
+        result["figure"] = plot_fit(result, os.path.join(args.plot, file_name(FIGURE, args.plot_format)),
+                                    title=f"σ²(φ̄) of {result['points']} packings from {len(args.inputs)} file(s), "
+                                    "least-squares line")
+        result["plots"] = [result["figure"]]
     if args.json:
         print_json(result)
         return 0

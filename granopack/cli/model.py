@@ -8,13 +8,15 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
 import sys
 
 from ..errors import InputError
 from .._constants import PAPER_RADII
 from ..families import GAP_FAMILIES, GAP_UNITS, NEGATIVE_GAPS, default_families, from_spec, scale_of, sweep_families, usage
 from ..granocentric import CONSTRUCTIONS, REDISTRIBUTIONS, simulate, size_distribution, sweep
-from ._common import add_json_flag, number, numbers, print_json, print_table
+from .._figures import file_name, refuse_existing
+from ._common import add_json_flag, add_plot_format_flag, check_plot_folder, number, numbers, print_json, print_table
 
 GAPS_HELP = ("gap law P(s); its lengths in units of r_S, the smaller of the radii in use (delta:0.3 is a gap of "
              "0.3 r_S), or with --gap-unit length in the radii's unit; FILE.h5 is a `granopack analyze -o` file "
@@ -50,7 +52,12 @@ def add_parser(sub) -> None:
                    help="relative number of each radius (default 1,2 with the paper's radii, the measured "
                    "frequencies with a file's, else equal)")
     _model_options(p, samples="Monte Carlo cells (per sweep step); default 10000 as the paper")
-    p.add_argument("--plot", metavar="DIR", help="write PNGs: P(phi) for --gaps; sigma^2(phi) and n(phi) for --sweep")
+    p.add_argument("--plot", metavar="DIR",
+                   help="write figures: P(phi) for --gaps (model_<gap spec>.png, e.g. model_delta_0.3.png); "
+                   "sigma^2(phi) and n(phi) for --sweep (sweep_<family>_variance.png, sweep_<family>_neighbours.png); "
+                   "an existing file is refused unless --force")
+    add_plot_format_flag(p)
+    p.add_argument("--force", action="store_true", help="overwrite figures of the same name in the --plot folder")
     add_json_flag(p)
     p.set_defaults(run=run)
     _add_compare(sub)
@@ -90,6 +97,24 @@ def _length_unit(radii, measured) -> str:
     return PAPER_UNIT if radii is None else "(unit of --radii)"
 
 
+def _plot_paths(args, *stems: str) -> list[str]:
+    """The figures `model --plot` is about to write, refused if one exists (unless --force)."""
+    check_plot_folder(args.plot)
+    paths = [os.path.join(args.plot, file_name(stem, args.plot_format)) for stem in stems]
+    if not args.force:
+        refuse_existing(paths)
+    return paths
+
+
+def spec_stem(spec) -> str:
+    """``model_<family>[_<numbers>][_<file stem>][_length]`` of a parsed gap spec: one file name
+    per gap law, only the characters ``A-Za-z0-9._-``."""
+    parts = [spec.family.name, *(format(x, "g") for x in spec.numbers or ())]
+    if spec.file is not None:
+        parts.append(os.path.splitext(os.path.basename(spec.file))[0])
+    return re.sub(r"[^A-Za-z0-9._-]+", "-", "_".join(["model", *parts]))
+
+
 def run(args: argparse.Namespace) -> int:
     common = dict(samples=args.samples, seed=args.seed, redistribute=args.redistribute,
                   construction=args.construction, jobs=args.jobs)
@@ -112,6 +137,8 @@ def _single(args, radii, weights, common) -> int:
         radii, weights = size_distribution(radii, weights)  # checked before r_S is taken from them
     spec = parse_gaps(args.gaps, args.negative_gaps, unit=args.gap_unit, radii=radii)
     gaps = spec.law
+    stem = spec_stem(spec.spec) + ("_length" if args.gap_unit == "length" and spec.spec.numbers else "")
+    plots = _plot_paths(args, stem) if args.plot else None
     unit = _length_unit(radii, spec.measured)
     if radii is None and spec.measured is not None:  # the file's own P(r), as compare uses it
         radii, weights = spec.measured.radii, spec.measured.weights
@@ -120,11 +147,14 @@ def _single(args, radii, weights, common) -> int:
     out = {**st, "gaps": repr(gaps), "gap_unit": args.gap_unit, "length_unit": unit,
            "redistribute": res.redistribute, "construction": res.construction, "radii": res.radii.tolist(),
            "weights": res.weights.tolist()}
-    if args.plot:
+    if plots:
         from ..compare import plot_pdf
 
-        title = f"granocentric model, {spec.spec.label}: s̄ = {st['s_mean_rs']:.3g} r_S = {st['s_mean']:.3g} {unit}"
-        out["plots"] = [plot_pdf(None, {gaps.label: res}, os.path.join(args.plot, "model_pdf.png"), title=title)]
+        source = "" if spec.spec.file is None else f" of {os.path.basename(spec.spec.file)}"
+        title = (f"Granocentric model, {spec.spec.family.name} P(s){source}, s̄ = {st['s_mean_rs']:.3g} r_S "
+                 f"= {st['s_mean']:.3g} {unit}\nφ̄ = {res.phi_mean:.4f} ± {res.phi_mean_se:.1g}, "
+                 f"σ² = {res.phi_var:.3g} ± {res.phi_var_se:.1g}")
+        out["plots"] = [plot_pdf(None, {spec.spec.label: res}, plots[0], title=title)]
     if args.json:
         print_json(out)
     else:
@@ -151,19 +181,18 @@ def _sweep(args, radii, weights, common) -> int:
     scale = scale_of(args.gap_unit, min(PAPER_RADII) if radii is None else min(radii))
     unit = _length_unit(radii, None)
     s = np.linspace(args.s_from, args.s_to, args.steps) * scale
+    plots = _plot_paths(args, f"sweep_{args.sweep}_variance", f"sweep_{args.sweep}_neighbours") if args.plot else None
     sw = sweep(args.sweep, s, radii, weights, **common)
     out = {**sw.to_dict(), "gap_unit": args.gap_unit, "length_unit": unit}
-    if args.plot:
+    if plots:
         from ..compare import plot_neighbours, plot_variance_plane
 
         label = GAP_FAMILIES[args.sweep].label
-        title = (f"{label} sweep: s̄ = {sw.s_mean[0] / sw.r_small:.3g} to {sw.s_mean[-1] / sw.r_small:.3g} r_S "
-                 f"(r_S = {sw.r_small:g} {unit})")
+        title = (f"Granocentric model, {label} with s̄ from {sw.s_mean[0] / sw.r_small:.3g} to "
+                 f"{sw.s_mean[-1] / sw.r_small:.3g} r_S\n(r_S = {sw.r_small:g} {unit}; error bars: standard errors)")
         out["plots"] = [
-            plot_variance_plane(os.path.join(args.plot, f"sweep_{args.sweep}_variance.png"), curves={label: sw},
-                                title=title),
-            plot_neighbours(os.path.join(args.plot, f"sweep_{args.sweep}_neighbours.png"), curves={label: sw},
-                            title=title),
+            plot_variance_plane(plots[0], points={label: sw}, curves={label + " sweep": sw}, title=title),
+            plot_neighbours(plots[1], points={label: sw}, curves={label + " sweep": sw}, title=title),
         ]
     if args.json:
         print_json(out)
@@ -202,7 +231,9 @@ def _add_compare(sub) -> None:
     p.add_argument("--weights", type=numbers, default=None, metavar="W1,W2,...",
                    help="relative number of each of --radii (default equal)")
     _model_options(p, samples="Monte Carlo cells per family and run (default 10000)")
-    p.add_argument("--plot", metavar="DIR", help="write PNGs: P(phi) overlay per run, sigma^2(phi) and n(phi) planes")
+    p.add_argument("--plot", metavar="DIR", help="write figures: P(phi) overlay per run (compare_run<k>_pdf.png), "
+                   "sigma^2(phi) and n(phi) planes (compare_variance.png, compare_neighbours.png)")
+    add_plot_format_flag(p)
     add_json_flag(p)
     p.set_defaults(run=run_compare)
 
@@ -211,10 +242,13 @@ def run_compare(args: argparse.Namespace) -> int:
     from ..compare import compare_runs
     from ..store import read_analysis, read_gaps
 
+    if args.plot is not None:
+        check_plot_folder(args.plot)
     out = compare_runs(read_analysis(args.results).pooled, args.results, specs=args.gaps, unit=args.gap_unit,
                        load=read_gaps, radii=args.radii, weights=args.weights, samples=args.samples,
                        seed=args.seed, negative=args.negative_gaps, redistribute=args.redistribute,
-                       construction=args.construction, jobs=args.jobs, plot_dir=args.plot)
+                       construction=args.construction, jobs=args.jobs, plot_dir=args.plot,
+                       plot_format=args.plot_format)
     if args.json:
         print_json(out)
         return 0
@@ -230,8 +264,6 @@ def run_compare(args: argparse.Namespace) -> int:
         for v in row["models"].values():
             print(f"  {v['label']:<{width}} {v['s_mean_rs']:10.4g} {v['phi_mean']:9.6f} {v['d_phi_mean']:+9.5f} "
                   f"{v['phi_var']:10.5g} {v['d_phi_var']:+10.3g} {v['ks']:7.4f} {v['wasserstein']:9.3g}")
-        if "plot" in row:
-            print(f"  plot {row['plot']}")
     for path in out.get("plots", []):
         print(f"plot {path}")
     return 0

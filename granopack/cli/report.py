@@ -4,14 +4,15 @@ from __future__ import annotations
 import argparse
 
 from .._constants import PAPER_INTERCEPT
-from ._common import add_json_flag, print_json
+from ._common import add_json_flag, add_plot_format_flag, print_json
 
 
 def add_parser(sub) -> None:
     p = sub.add_parser(
         "report",
-        help="write a campaign's PNG figures and report.md; print the fit of sigma^2(phi_mean)",
-        description="Read DIR/campaign.h5 and write into DIR: variance_plane.png (sigma^2 against "
+        help="write a campaign's figures and report.md; print the fit of sigma^2(phi_mean)",
+        description="Read DIR/campaign.h5 and write into DIR (figures as PNG, or PDF / SVG with --plot-format): "
+        "variance_plane.png (sigma^2 against "
         "phi_mean, markers by mu, least-squares line and its phi-intercept at sigma^2 = 0), "
         "model_plane.png (the granocentric predictions of each P(s) family), p_phi.png (P, P_L, P_S "
         "of the median point), p_s.png (P(s) at the lowest and highest phi_mean), gap_moments.png "
@@ -22,6 +23,7 @@ def add_parser(sub) -> None:
         "experiment (whose phi(sigma^2 = 0) = 0.842 is not a reference for LS packings).",
     )
     p.add_argument("folder", metavar="DIR", help="the campaign folder (holding campaign.h5)")
+    add_plot_format_flag(p)
     add_json_flag(p)
     p.set_defaults(run=run)
 
@@ -29,7 +31,7 @@ def add_parser(sub) -> None:
 def run(args: argparse.Namespace) -> int:
     from ..report import campaign_report
 
-    summary = campaign_report(args.folder)
+    summary = campaign_report(args.folder, plot_format=args.plot_format)
     if args.json:
         print_json(summary)
         return 0
@@ -50,5 +52,7 @@ def run(args: argparse.Namespace) -> int:
         for st in part["statements"]:
             verdict = {True: "agrees", False: "differs", None: "see report"}[st["agrees"]]
             print(f"paper {st['source']} ({part['system']}): {st['here']} [{verdict}]")
+    for path in summary["figures"]:
+        print(f"plot {path}")
     print(f"report: {summary['report']}")
     return 0
