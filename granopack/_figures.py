@@ -12,13 +12,17 @@ import os
 from ._files import atomic_file
 from .errors import InputError
 
-__all__ = ["DPI", "FORMATS", "SIZE", "figure", "file_name", "refuse_existing", "save", "tex"]
+__all__ = ["DPI", "FORMATS", "SIZE", "WIDE", "figure", "file_name", "legend_outside", "refuse_existing", "save",
+           "tex"]
 
 #: The file formats every ``--plot-format`` flag offers; the first is the default.
 FORMATS = ("png", "pdf", "svg")
 #: Width × height of a one-panel figure (inches) and the resolution of PNGs: 960 × 720 pixels.
 SIZE = (6.4, 4.8)
 DPI = 150
+#: A one-panel figure with its legend to the right of the axes (:func:`legend_outside`): the
+#: axes keep about the size of :data:`SIZE`'s.
+WIDE = (9.6, 4.8)
 #: Text stays text in vector files (editable, searchable): SVG <text>, TrueType fonts in PDF.
 _VECTOR_TEXT = {"svg.fonttype": "none", "pdf.fonttype": 42}
 
@@ -31,6 +35,11 @@ def figure(width: float = SIZE[0], height: float = SIZE[1]):
     fig = Figure(figsize=(width, height), dpi=DPI)
     FigureCanvasAgg(fig)
     return fig, fig.add_subplot(111)
+
+
+def legend_outside(ax) -> None:
+    """The legend of `ax` to the right of the axes, never on the data (draw on a :data:`WIDE` figure)."""
+    ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, frameon=False)
 
 
 def file_name(stem: str, fmt: str = FORMATS[0]) -> str:

@@ -366,7 +366,7 @@ def _errorbars(ax, x, v, xe, ve, **style):
 
 
 def _plane(y: str, ylabel: str, measured, curves, points, path, title) -> str:
-    fig, ax = _figures.figure()
+    fig, ax = _figures.figure(*_figures.WIDE)
     mx = my = None
     if measured is not None:
         mx, my, mxe, mye = _xy(measured, y)
@@ -385,7 +385,7 @@ def _plane(y: str, ylabel: str, measured, curves, points, path, title) -> str:
     ax.set_ylabel(ylabel)
     if title:
         ax.set_title(title)
-    ax.legend(loc="best")
+    _figures.legend_outside(ax)
     return _figures.save(fig, path)
 
 

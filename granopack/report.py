@@ -495,7 +495,7 @@ def _variance_figure(runs, fit: LineFit | None, path, protocols) -> str:
 
 
 def _gap_figure(runs, path) -> str:
-    fig, ax = _figures.figure()
+    fig, ax = _figures.figure(*_figures.WIDE)
     for marker, mu in zip("os^Dv<>", sorted({r["mu"] for r in runs})):
         sel = [r for r in runs if r["mu"] == mu]
         x = [r["phi_mean"] for r in sel]
@@ -504,8 +504,8 @@ def _gap_figure(runs, path) -> str:
                 label=f"standard deviation of s, μ = {mu:g}")
     ax.set_xlabel("mean local area fraction φ̄ (1)")
     ax.set_ylabel("edge-to-edge gap / r_S (1)")
-    ax.set_title("Mean and spread of the gaps s of each packing (open: mean, filled: standard deviation)")
-    ax.legend(loc="center left", bbox_to_anchor=(1.02, 0.5), frameon=False)
+    ax.set_title("Mean and standard deviation of the gaps s of each packing")
+    _figures.legend_outside(ax)
     return _figures.save(fig, path)
 
 

@@ -188,7 +188,7 @@ def _sweep(args, radii, weights, common) -> int:
         from ..compare import plot_neighbours, plot_variance_plane
 
         label = GAP_FAMILIES[args.sweep].label
-        title = (f"Granocentric model, {label} with s̄ from {sw.s_mean[0] / sw.r_small:.3g} to "
+        title = (f"Granocentric model, {args.sweep} P(s) with s̄ from {sw.s_mean[0] / sw.r_small:.3g} to "
                  f"{sw.s_mean[-1] / sw.r_small:.3g} r_S\n(r_S = {sw.r_small:g} {unit}; error bars: standard errors)")
         out["plots"] = [
             plot_variance_plane(plots[0], points={label: sw}, curves={label + " sweep": sw}, title=title),
