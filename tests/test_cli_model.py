@@ -108,7 +108,7 @@ def test_sweep_json_and_plots(capsys, tmp_path):
 
 def test_single_plot(capsys, tmp_path):
     out = run_json(capsys, "--gaps", "delta:0.2", "--samples", "2000", "--plot", str(tmp_path))
-    assert out["plots"] == [str(tmp_path / "model_pdf.png")] and os.path.getsize(out["plots"][0]) > 1000
+    assert out["plots"] == [str(tmp_path / "model_delta_0.2.png")] and os.path.getsize(out["plots"][0]) > 1000
 
 
 @pytest.mark.parametrize("argv, match", [
