@@ -75,7 +75,8 @@ def add_parser(sub) -> None:
     p.add_argument("--label",
                    help="a label stored with -o (parameters 'label'); 'granopack fit --group-by label' groups by it")
     p.add_argument("--plot", metavar="DIR", help="write P(phi) (with P_L and P_S), P(s), P(s) by species pair "
-                   "(s_max and the knee marked) and P(s) by bond direction as PNGs into DIR")
+                   "(s_max and the knee marked) and P(s) by bond direction into DIR (p_phi.png, p_s.png, p_s_pairs.png, "
+                   "p_s_sectors.png; --json lists them as plots)")
     add_plot_format_flag(p)
     p.add_argument("--bins", type=number(int, 1, 10_000), default=50, help="histogram bins of the plots (default 50)")
     p.add_argument("--jobs", type=number(int, 1, 1024), default=1, metavar="N",
