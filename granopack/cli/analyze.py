@@ -8,17 +8,20 @@ import sys
 import warnings
 
 from ..errors import InputError
-from ..io import format_names, formats, options, read_packings
-from ..io.frames import frames_text
+from ..io import count_frames, format_names, formats, options, read_packings
+from ..io.export import write_lammps_dump
+from ..io.frames import frames_text, selection_note
 from ..io.registry import options_json
 from ..fitting import check_label
+from ..perframe import export_frames, frame_rows, pooling_warnings
 from ..stats import CONTACT_THRESHOLD_RS, PEAK_BANDWIDTH_RS, analyze, parse_region
-from ._common import add_json_flag, number, print_json, print_table
+from ._common import add_json_flag, add_plot_format_flag, check_plot_folder, number, print_json, print_table
 
 #: Table labels of the summary keys, in order.
 LABELS = {
     "phi_mean": "phi_mean (φ̄)",
     "phi_var": "phi_var (σ²)",
+    "phi_global": "phi_global (Φ)",
     "s_mean_rs": "s_mean / r_S",
     "s_std_rs": "s_std / r_S",
     "s_max_rs": "s_max / r_S (peak of P(s))",
@@ -47,17 +50,28 @@ def add_parser(sub) -> None:
         help=f"measure local area fractions and gaps of packings in {listed}",
         description=f"Read packings frame by frame ({'; '.join(kinds)}; optionally gzip-compressed), build their "
         "Laguerre tessellations and pool phi_i = pi r_i^2 / V_i, the edge-to-edge gaps s and the neighbour counts "
-        "over all frames of all files. Prints phi_mean, phi_var (population variance), s_mean/r_S, s_std/r_S "
+        "over all frames of all files. Prints phi_mean, phi_var (population variance), phi_global (the global "
+        "area fraction sum(pi r^2) / box area, mean over the frames), s_mean/r_S, s_std/r_S "
         "(r_S the smallest radius), the paper's measurements (s_max, the peak of P(s), pooled and per species "
         "pair LL/LS/SS; the knee of P(s); p_z, the fraction of gaps below --contact-threshold; the range of the "
         "granocentric angles Theta_j / pi; psi6 global and mean local; Q6 of the in-plane bonds; isotropy_p, a "
         "chi-square test of P(s) across four sectors of bond direction), n_mean, the particles counted, the empty "
         "cells (disks hidden by overlapping neighbours, never counted) and the frames (definitions: docs/hdf5.md). "
-        "A packing whose global area fraction exceeds 1, or with more than 10%% of its cells empty, is refused "
-        "(exit 2) unless --allow-overlaps; any phi_i > 1 gives one warning line with the count.",
+        "A packing whose global area fraction exceeds 1, or with more than 10% of its cells empty, is refused "
+        "(exit 2) unless --allow-overlaps; any phi_i > 1 gives one warning line with the count. Every frame is "
+        "pooled; a warning line says when a pooled frame is a perfect lattice or its phi_mean is far from the "
+        "other frames' (--per-frame shows the series). --frames selecting none of a file's frames is an error "
+        "naming how many it has; selecting fewer than it asks for is a warning.",
     )
     p.add_argument("inputs", nargs="+", metavar="DUMP", help="input files, analysed in the order given")
     p.add_argument("-o", "--output", metavar="OUT.h5", help="write every sample to an HDF5 analysis file (docs/hdf5.md)")
+    p.add_argument("--per-frame", action="store_true",
+                   help="also show each frame's phi_mean, phi_var, phi_global and particles (--json: a list 'frames' "
+                   "of {frame, timestep, phi_mean, phi_var, phi_global, n_particles}; frame = its index in its file)")
+    p.add_argument("--export", metavar="OUT.dump",
+                   help="write a LAMMPS dump for OVITO: every analysed frame, its particles' id type x y z radius, the "
+                   "input dump's other numeric columns, and phi, cell_area, n_neighbours, psi6 (|psi6_i|; nan where a "
+                   "particle was not counted); OUT.dump.gz is gzip-compressed (docs/hdf5.md)")
     p.add_argument("--region", metavar="inner=FRACTION", type=_typed(parse_region),
                    help="count only particles whose whole cell lies in the central FRACTION of the box area "
                    "(the paper keeps inner=0.2 of its bounded packings; default: every particle)")
@@ -75,7 +89,9 @@ def add_parser(sub) -> None:
     p.add_argument("--label",
                    help="a label stored with -o (parameters 'label'); 'granopack fit --group-by label' groups by it")
     p.add_argument("--plot", metavar="DIR", help="write P(phi) (with P_L and P_S), P(s), P(s) by species pair "
-                   "(s_max and the knee marked) and P(s) by bond direction as PNGs into DIR")
+                   "(s_max and the knee marked) and P(s) by bond direction into DIR (p_phi.png, p_s.png, p_s_pairs.png, "
+                   "p_s_sectors.png; --json lists them as plots)")
+    add_plot_format_flag(p)
     p.add_argument("--bins", type=number(int, 1, 10_000), default=50, help="histogram bins of the plots (default 50)")
     p.add_argument("--jobs", type=number(int, 1, 1024), default=1, metavar="N",
                    help="worker processes for the tessellations (default 1)")
@@ -136,19 +152,6 @@ def _caught_warnings():
         warnings.showwarning = previous
 
 
-def _check_plot_folder(folder: str) -> None:
-    """--plot DIR must be a folder or creatable as one; checked before any work is done."""
-    if os.path.exists(folder):
-        if not os.path.isdir(folder):
-            raise InputError(f"--plot {folder} is a file; expected a folder for the PNGs")
-        return
-    parent = os.path.dirname(os.path.abspath(folder))
-    while not os.path.exists(parent):
-        parent = os.path.dirname(parent)
-    if not os.path.isdir(parent):
-        raise InputError(f"--plot {folder}: cannot create the folder: {parent} is not a folder")
-
-
 def run(args: argparse.Namespace) -> int:
     if args.label is not None:
         check_label(args.label)
@@ -157,25 +160,29 @@ def run(args: argparse.Namespace) -> int:
             raise InputError(f"{name}: no such file")
         if os.path.isdir(name):
             raise InputError(f"{name} is a directory; expected a dump file")
-    if args.output is not None:
-        folder = os.path.dirname(os.path.abspath(args.output))
-        if os.path.isdir(args.output):
-            raise InputError(f"-o {args.output} is a directory; expected an output file name like out.h5")
-        if not os.path.isdir(folder):
-            raise InputError(f"-o {args.output}: folder {folder} does not exist")
+    _check_output("-o", args.output, "out.h5", args.inputs)
+    _check_output("--export", args.export, "out.dump", args.inputs)
+    if args.export is not None and args.output is not None and os.path.abspath(args.export) == os.path.abspath(args.output):
+        raise InputError(f"--export {args.export} is also the -o file; expected two different files")
     if args.plot is not None:
-        _check_plot_folder(args.plot)
+        check_plot_folder(args.plot)
     hashes = {}
     if args.output is not None:
         from ..store import sha256_file
 
         hashes = {name: sha256_file(name) for name in args.inputs}
 
-    def packings():
+    def packings(**more):
         for name in args.inputs:
-            yield from read_packings(name, format=args.format, **_reader_options(args))
+            yield from read_packings(name, format=args.format, **_reader_options(args), **more)
 
     with _caught_warnings() as caught:
+        if args.frames != slice(None):  # say what a selection past the end of a file selects, before any work
+            for name in args.inputs:
+                n = count_frames(name, format=args.format, **_reader_options(args))
+                note = selection_note(args.frames, n, name, flag="--frames")
+                if note is not None:
+                    caught.append(note)
         try:
             pooled = analyze(packings(), region=args.region, jobs=args.jobs, progress=sys.stderr.isatty(),
                              allow_overlaps=args.allow_overlaps)
@@ -185,10 +192,12 @@ def run(args: argparse.Namespace) -> int:
                 why = f": {'; '.join(caught)}" if caught else ""  # a truncated only frame: say so, on the one line
                 raise InputError(f"no complete frames selected{selected} in {', '.join(args.inputs)}{why}") from None
             raise
-    for message in caught:
+        if pooled.n_particles == 0:
+            raise InputError("no particle was counted: every cell lies outside the --region (or is empty)")
+        if args.export is not None:  # a second reading, keeping the inputs' other columns (its warnings: once)
+            write_lammps_dump(args.export, export_frames(packings(keep_columns=True), pooled))
+    for message in dict.fromkeys(caught + pooling_warnings(pooled)):
         print(f"granopack analyze: warning: {message}", file=sys.stderr)
-    if pooled.n_particles == 0:
-        raise InputError("no particle was counted: every cell lies outside the --region (or is empty)")
     summary = pooled.summary(contact_threshold_rs=args.contact_threshold, peak_bandwidth_rs=args.peak_bandwidth)
     if args.output is not None:
         from ..store import write_analysis
@@ -199,19 +208,60 @@ def run(args: argparse.Namespace) -> int:
                       "contact_threshold_rs": args.contact_threshold, "peak_bandwidth_rs": args.peak_bandwidth,
                       **options_json(_reader_options(args))}
         write_analysis(args.output, pooled, parameters=parameters, hashes=hashes, summary=summary)
-    if args.plot is not None:
-        write_plots(pooled, args.plot, bins=args.bins, summary=summary)
+    plots = None if args.plot is None else write_plots(pooled, args.plot, bins=args.bins, summary=summary,
+                                                         plot_format=args.plot_format)
+    rows = frame_rows(pooled) if args.per_frame else None
     if args.json:
-        print_json(summary)
+        extra = ({} if rows is None else {"frames": rows}) | ({} if plots is None else {"plots": plots})
+        print_json({**summary, **extra})
     else:
         print_table([(f"{LABELS[k]} ({sub})" if sub else LABELS[k], v) for k, value in summary.items()
                      for sub, v in (value.items() if isinstance(value, dict) else [(None, value)])], file=sys.stdout)
+        if rows is not None:
+            _print_series(rows, several=len(args.inputs) > 1, files=[f.source.file for f in pooled.frames])
+        for path in plots or []:
+            print(f"plot {path}")
     return 0
 
 
-def write_plots(pooled, folder: str, *, bins: int = 50, summary: dict | None = None) -> list[str]:
-    """Write ``p_phi.png`` (P(φ), P_L, P_S), ``p_s.png`` (P(s/r_S), all and per species pair) and
-    the figures of :func:`granopack.stats_figures.write_figures` (`summary`: the measurements to mark)."""
+def _check_output(flag: str, path: str | None, example: str, inputs) -> None:
+    """An output file: not a folder, its folder exists, not one of the inputs."""
+    if path is None:
+        return
+    folder = os.path.dirname(os.path.abspath(path))
+    if os.path.isdir(path):
+        raise InputError(f"{flag} {path} is a directory; expected an output file name like {example}")
+    if not os.path.isdir(folder):
+        raise InputError(f"{flag} {path}: folder {folder} does not exist")
+    for name in inputs:
+        if os.path.exists(path) and os.path.samefile(path, name):
+            raise InputError(f"{flag} {path} is the input {name}; expected a new file name like {example}")
+
+
+#: Columns of the --per-frame table: (header, row key).
+_SERIES = (("frame", "frame"), ("timestep", "timestep"), ("phi_mean", "phi_mean"), ("phi_var", "phi_var"),
+           ("phi_global", "phi_global"), ("particles", "n_particles"))
+
+
+def _print_series(rows: list[dict], *, several: bool, files: list) -> None:
+    """The per-frame table (with the file of each frame when several were given)."""
+    def cell(v):
+        return "-" if v is None else f"{v:.6g}" if isinstance(v, float) else str(v)
+
+    header = [h for h, _ in _SERIES] + (["file"] if several else [])
+    table = [[cell(r[k]) for _, k in _SERIES] + ([str(f)] if several else []) for r, f in zip(rows, files)]
+    widths = [max(len(c) for c in col) for col in zip(header, *table)]
+    print()
+    for line in [header, *table]:
+        print("  ".join(c.rjust(w) if i < len(_SERIES) else c for i, (c, w) in enumerate(zip(line, widths))).rstrip())
+
+
+def write_plots(pooled, folder: str, *, bins: int = 50, summary: dict | None = None,
+                plot_format: str = "png") -> list[str]:
+    """Write ``p_phi`` (P(φ), P_L, P_S), ``p_s`` (P(s/r_S), all and per species pair) and the
+    figures of :func:`granopack.stats_figures.write_figures` (`summary`: the measurements to
+    mark), in `plot_format` (png, pdf or svg). Returns every path written."""
+    from .._figures import file_name
     from ..report import plot_p_phi, plot_p_s
     from ..stats_figures import write_figures
 
@@ -221,11 +271,13 @@ def write_plots(pooled, folder: str, *, bins: int = 50, summary: dict | None = N
     except OSError as exc:
         raise InputError(f"--plot {folder}: cannot create the folder: {exc.strerror or exc}") from None
     try:
-        paths = [plot_p_phi(pooled, os.path.join(folder, "p_phi.png"), bins=bins)]
+        paths = [plot_p_phi(pooled, os.path.join(folder, file_name("p_phi", plot_format)), bins=bins)]
         if pooled.n_pairs:
             label = f"s̄ = {pooled.s_mean_rs:.3g} r_S, std = {pooled.s_std_rs:.3g} r_S"
-            paths.append(plot_p_s({label: pooled}, os.path.join(folder, "p_s.png"), bins=bins, by_species=True))
-            paths += write_figures(pooled, folder, pooled.summary() if summary is None else summary, bins=bins)
+            paths.append(plot_p_s({label: pooled}, os.path.join(folder, file_name("p_s", plot_format)), bins=bins,
+                                  by_species=True, title=f"P(s) of {pooled.n_pairs} gaps between neighbours"))
+            paths += write_figures(pooled, folder, pooled.summary() if summary is None else summary, bins=bins,
+                                   plot_format=plot_format)
     except BaseException:
         if created and not os.listdir(folder):  # a full disk: leave no empty folder of ours behind
             os.rmdir(folder)
