@@ -386,35 +386,87 @@ def initial_positions(p: DrivenParameters) -> tuple[np.ndarray, np.ndarray]:
 # The rendering context
 
 
+@dataclass(frozen=True)
+class Timeline:
+    """The three phases of a run, in ticks (one tick = one firing interval).
+
+    Attributes
+    ----------
+    compress : int
+        Ticks of the preparatory compression (the wall moves in at :data:`COMPRESS_SPEED`).
+    equilibrate : int
+        Ticks of driving before the first frame.
+    production : int
+        Ticks of driving with frames, ``frames × frame_interval / fire_interval``.
+    steps_per_tick : int
+        Time steps per tick.
+    tick : float
+        Seconds per tick (the firing interval).
+    y_start, y_target : float
+        Height of the wall's atom centres at the start and after the compression, m.
+    """
+
+    compress: int
+    equilibrate: int
+    production: int
+    steps_per_tick: int
+    tick: float
+    y_start: float
+    y_target: float
+
+    @property
+    def total(self) -> int:
+        """All ticks of the run."""
+        return self.compress + self.equilibrate + self.production
+
+    @property
+    def production_start(self) -> int:
+        """The step at which the production begins (frames follow every frame interval)."""
+        return (self.compress + self.equilibrate) * self.steps_per_tick
+
+    @property
+    def compress_speed(self) -> float:
+        """Speed of the wall during the compression, m/s (0 without one)."""
+        return (self.y_start - self.y_target) / (self.compress * self.tick) if self.compress else 0.0
+
+
+def piston_atoms(p: DrivenParameters) -> tuple[int, float, float]:
+    """The wall's row of disks: (count, radius m, spacing m) spanning ``[0, W]`` exactly."""
+    r_p = PISTON_ATOM_RS * p.r_small
+    n_p = int(math.floor((p.width - 2.0 * r_p) / (PISTON_SPACING * r_p))) + 1
+    return n_p, r_p, (p.width - 2.0 * r_p) / (n_p - 1)
+
+
+def timeline(p: DrivenParameters) -> Timeline:
+    """The phases of the run of `p`: the compression from the starting lattice's top to the
+    working height (CV: ``H = W``; CP: the height at Φ = :data:`CP_START_PHI`), then
+    `equilibrate`, then the frames."""
+    positions, _ = initial_positions(p)
+    _, r_p, _ = piston_atoms(p)
+    y_start = float(positions[:, 1].max()) + p.r_large + LATTICE_GAP_RS * p.r_small + r_p
+    face = p.width if p.boundary == "cv" else p.disk_area / (p.width * CP_START_PHI)
+    y_target = face + r_p
+    travel = max(0.0, y_start - y_target)
+    compress = int(math.ceil(travel / (COMPRESS_SPEED * p.fire_interval))) if travel > 0 else 0
+    return Timeline(compress, p.equilibrate_ticks, p.frames * p.frame_ticks, p.steps_per_fire, p.fire_interval,
+                    y_start, y_target if compress else y_start)
+
+
 def context(p: DrivenParameters) -> dict:
     """Every number ``templates/lammps/in.driven.j2`` needs (numbers only).
 
     Keys: ``p`` (the parameters, boundary as ``cp`` 1/0), ``species``, ``counts``, ``masses``,
     ``diameters``, ``width``, ``box`` (xlo, xhi, ylo, yhi of the simulation box), ``atoms``
     (type, x, y of each disk), ``piston`` (atom count, radius, spacing, atom mass, start and
-    target centre height, compression ticks and speed, load per atom), ``bumpers`` (per wall,
-    pitch, face half-width, retraction, depth), ``pairs`` (the fired pairs of every tick,
-    padded with one spare tick), ``stroke`` numbers, contact numbers (``kn``, ``kt``, ``gamma_n``) and the
-    tick counts of the three phases.
+    target centre height, compression speed, load per atom), ``bumpers`` (per wall, pitch,
+    face half-width, retraction, depth), ``pairs`` (the fired pairs of every tick, padded with
+    one spare tick: LAMMPS advances its lists after the last one too), contact numbers (``kn``,
+    ``kt``, ``gamma_n``, ``drag``) and ``ticks`` (the :class:`Timeline`).
     """
     positions, types = initial_positions(p)
     rs, rl, w = p.r_small, p.r_large, p.width
-    r_p = PISTON_ATOM_RS * rs
-    spacing = PISTON_SPACING * r_p
-    n_p = int(math.floor((w - 2.0 * r_p) / spacing)) + 1
-    spacing = (w - 2.0 * r_p) / (n_p - 1)
-    gap = LATTICE_GAP_RS * rs
-    y_start = float(positions[:, 1].max()) + rl + gap + r_p
-    face = w if p.boundary == "cv" else p.disk_area / (w * CP_START_PHI)
-    y_target = face + r_p
-    travel = max(0.0, y_start - y_target)
-    compress_ticks = int(math.ceil(travel / (COMPRESS_SPEED * p.fire_interval))) if travel > 0 else 0
-    speed = travel / (compress_ticks * p.fire_interval) if compress_ticks else 0.0
-    n_ticks = compress_ticks + p.equilibrate_ticks + p.frames * p.frame_ticks
-    pairs = schedule(p, n_ticks + 1)  # the spare tick: LAMMPS advances the lists after the last one
-    m_s = p.m_small
-    b = p.bumpers_per_wall
-    top = max(y_start, y_target) + 4.0 * rl
+    n_p, r_p, spacing = piston_atoms(p)
+    t = timeline(p)
     margin = 2.0 * rl
     return {
         "p": {**{k: v for k, v in p.to_dict().items() if k != "boundary"}, "cp": int(p.boundary == "cp")},
@@ -424,34 +476,34 @@ def context(p: DrivenParameters) -> dict:
         "diameters": tuple(2.0 * r for r in p.radii),
         "r_small": rs,
         "width": w,
-        "box": (-margin, w + margin, -margin, top),
-        "atoms": [(int(t), float(x), float(y)) for t, (x, y) in zip(types, positions)],
+        "box": (-margin, w + margin, -margin, max(t.y_start, t.y_target) + 4.0 * rl),
+        "atoms": [(int(k), float(x), float(y)) for k, (x, y) in zip(types, positions)],
         "piston": {
             "type": len(p.radii) + 1,
             "count": n_p,
             "radius": r_p,
             "spacing": spacing,
             "x0": r_p,
-            "atom_mass": p.piston_mass * m_s / n_p,
-            "y_start": y_start,
-            "y_target": y_target,
-            "compress_ticks": compress_ticks,
-            "speed": speed,
+            "atom_mass": p.piston_mass * p.m_small / n_p,
+            "y_start": t.y_start,
+            "y_target": t.y_target,
+            "speed": t.compress_speed,
             "load_per_atom": p.load / n_p,
             "load": p.load,
         },
         "bumpers": {
-            "per_wall": b,
-            "pitch": p.width / b,
+            "per_wall": p.bumpers_per_wall,
+            "pitch": w / p.bumpers_per_wall,
             "half_width": 0.5 * p.bumper_width * rs,
             "retract": BUMPER_RETRACT,
             "depth": margin,
         },
-        "pairs": [tuple(int(k) for k in row) for row in pairs],
-        "ticks": {"compress": compress_ticks, "equilibrate": p.equilibrate_ticks,
-                  "production": p.frames * p.frame_ticks, "total": n_ticks},
-        "steps_per_tick": p.steps_per_fire,
-        "frame_steps": p.frame_ticks * p.steps_per_fire,
+        "pairs": [tuple(int(k) for k in row) for row in schedule(p, t.total + 1)],
+        "ticks": {"compress": t.compress, "equilibrate": t.equilibrate, "production": t.production,
+                  "total": t.total},
+        "steps_per_tick": t.steps_per_tick,
+        "frame_steps": p.frame_ticks * t.steps_per_tick,
+        "production_start": t.production_start,
         "kn": p.stiffness,
         "kt": 2.0 / 7.0 * p.stiffness,
         "gamma_n": p.damping_rate,

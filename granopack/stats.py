@@ -38,7 +38,7 @@ from typing import Iterable, Iterator, Sequence
 
 import numpy as np
 
-from ._checks import readonly
+from ._checks import choice, readonly
 from .box import Box
 from .contacts import area_fraction
 from .errors import InputError
@@ -46,7 +46,7 @@ from .io import Packing, Provenance
 from .tessellation import laguerre
 
 __all__ = ["Region", "FrameStats", "FrameInfo", "PooledStats", "Histogram", "OverlapWarning", "measure", "pool",
-           "analyze", "parse_region", "radius_distribution", "Measured", "SUMMARY_KEYS", "MAX_EMPTY_FRACTION"]
+           "analyze", "parse_region", "radius_distribution", "REGION_RULES", "Measured", "SUMMARY_KEYS", "MAX_EMPTY_FRACTION"]
 
 #: The keys of :meth:`PooledStats.summary` (and of ``granopack analyze --json``), in table order.
 SUMMARY_KEYS = ("phi_mean", "phi_var", "s_mean_rs", "s_std_rs", "n_mean", "n_particles", "n_empty", "n_frames")
@@ -61,10 +61,12 @@ class OverlapWarning(UserWarning):
 
 @dataclass(frozen=True)
 class Region:
-    """An analysis region: only particles whose whole Laguerre cell lies inside it count.
+    """An analysis region: which particles count, by one of the rules of :data:`REGION_RULES`.
 
-    Use :meth:`inner` for the paper's choice (a central part of each frame's box) or
-    :meth:`rectangle` for fixed bounds.
+    Use :meth:`inner` for a central part of each frame's box or :meth:`rectangle` for fixed
+    bounds. Rule ``cells`` (the default) counts the particles whose whole Laguerre cell lies
+    inside; rule ``centres`` those whose centre lies inside (the paper's "inner 20 %": about 40
+    of its 186 disks).
 
     Attributes
     ----------
@@ -73,18 +75,21 @@ class Region:
         ratio, with sides ``sqrt(fraction)`` times the box's.
     lo, hi : (2,) tuple of float or None
         A fixed rectangle, in the length unit of the positions.
+    rule : str
+        A name in :data:`REGION_RULES`.
     """
 
     inner_fraction: float | None = None
     lo: tuple[float, float] | None = None
     hi: tuple[float, float] | None = None
+    rule: str = "cells"
 
     @classmethod
-    def inner(cls, fraction: float) -> Region:
+    def inner(cls, fraction: float, rule: str = "cells") -> Region:
         """The central part of each frame's box holding `fraction` (0 < fraction <= 1) of its area."""
         if not (isinstance(fraction, (int, float)) and 0 < fraction <= 1):
             raise InputError(f"region inner fraction must be in (0, 1], got {fraction!r}")
-        return cls(inner_fraction=float(fraction))
+        return cls(inner_fraction=float(fraction), rule=choice(rule, "region rule", REGION_RULES))
 
     @classmethod
     def rectangle(cls, lo, hi) -> Region:
@@ -102,22 +107,25 @@ class Region:
 
     def __str__(self) -> str:
         if self.inner_fraction is not None:
-            return f"inner={self.inner_fraction:g}"
+            return f"{_REGION_WORDS[self.rule]}={self.inner_fraction:g}"
         return f"rectangle={self.lo},{self.hi}"
 
 
 def parse_region(text: str) -> Region:
-    """``'inner=0.2'`` -> ``Region.inner(0.2)``."""
+    """``'inner=0.2'`` -> ``Region.inner(0.2)`` (whole cells inside), ``'centres=0.2'`` ->
+    ``Region.inner(0.2, rule="centres")`` (centres inside)."""
     kind, sep, value = text.partition("=")
-    if kind.strip() != "inner" or not sep:
-        raise InputError(f"region {text!r}; expected inner=FRACTION, e.g. inner=0.2 (the paper's inner 20%)")
+    rules = {word: rule for rule, word in _REGION_WORDS.items()}
+    if kind.strip() not in rules or not sep:
+        raise InputError(f"region {text!r}; expected inner=FRACTION (whole cells inside) or centres=FRACTION "
+                         "(centres inside), e.g. centres=0.2 (the paper's inner 20%)")
     try:
         fraction = float(value)
     except ValueError:
         raise InputError(f"region {text!r}; expected inner=FRACTION with a number in (0, 1]") from None
     if not (0 < fraction <= 1):
         raise InputError(f"region {text!r}: the fraction must be in (0, 1], got {fraction:g}")
-    return Region.inner(fraction)
+    return Region.inner(fraction, rules[kind.strip()])
 
 
 class _Moments:
@@ -259,7 +267,7 @@ def measure(packing: Packing, *, region: Region | None = None, allow_overlaps: b
         _refuse_implausible(packing, int(tess.empty.sum()))
     counted = ~tess.empty
     if region is not None:
-        counted &= _inside(tess, region.bounds(box))
+        counted &= REGION_RULES[region.rule](tess, pos, region.bounds(box))
     pairs = tess.pairs
     nb = tess.neighbour_counts
     # hexatic order: exp(6iθ) is the same seen from either end of a bond (θ + π)
@@ -361,7 +369,13 @@ def _pair_types(ids, types, kp) -> np.ndarray:
     return np.column_stack((types[first], types[second])).astype(np.int64)
 
 
-def _inside(tess, bounds) -> np.ndarray:
+def _centres_inside(tess, positions, bounds) -> np.ndarray:
+    """(N,) whether each centre lies inside the rectangle."""
+    lo, hi = bounds
+    return np.all((positions >= lo) & (positions <= hi), axis=1)
+
+
+def _inside(tess, positions, bounds) -> np.ndarray:
     """(N,) whether every corner of each cell lies inside the rectangle (empty cells: False)."""
     lo, hi = bounds
     polys = tess.polygons()
@@ -375,6 +389,12 @@ def _inside(tess, bounds) -> np.ndarray:
     starts = np.cumsum(counts)[nonempty] - counts[nonempty]
     out[nonempty] = np.logical_and.reduceat(ok, starts)
     return out
+
+
+#: The rules of a :class:`Region`: ``rule(tess, positions, (lo, hi)) -> (N,) bool``.
+REGION_RULES = {"cells": _inside, "centres": _centres_inside}
+#: How :func:`parse_region` and ``str(Region)`` spell each rule.
+_REGION_WORDS = {"cells": "inner", "centres": "centres"}
 
 
 @dataclass(frozen=True)
