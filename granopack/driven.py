@@ -89,7 +89,7 @@ class DrivenParameters:
         Number of disks, 2 ... 2000 (the paper: 186 in CP, 180 ... 204 in CV).
     pressure : float or None
         CP only: the scaled pressure P̃ = m / m_S of the hanging weight, in (0, 100]; the load
-        on the piston is ``P̃ m_S g``. Required for CP, refused for CV.
+        on the piston is ``P̃ m_S g``. Default 1 with CP; refused with CV.
     mu : float
         Coulomb friction coefficient of every contact (disk-disk, disk-wall, disk-bumper,
         disk-piston), in [0, 10].
@@ -141,7 +141,7 @@ class DrivenParameters:
                     required_by_run=True)
     pressure: float | None = _param("cp: scaled pressure P~ = m/m_S of the hanging weight, in (0, 100]",
                                     lambda v, k: None if v is None else number(v, k, 0.0, 100.0, lo_open=True),
-                                    None, metavar="P", default_text="none; required with --boundary cp")
+                                    None, metavar="P", default_text="1 with --boundary cp")
     mu: float = _param("friction coefficient of every contact, in [0, 10]", partial(number, lo=0.0, hi=10.0), 0.5,
                        required_by_run=True)
     seed: int = _param("seed of the starting lattice and of the bumper schedule, >= 0",
@@ -195,7 +195,7 @@ class DrivenParameters:
         if len(set(self.radii)) != k:
             raise InputError(f"radii must be distinct, got {self.radii!r}", key="radii")
         if self.boundary == "cp" and self.pressure is None:
-            raise InputError("pressure is required with boundary cp (the scaled pressure P~ = m/m_S)", key="pressure")
+            object.__setattr__(self, "pressure", 1.0)
         if self.boundary == "cv" and self.pressure is not None:
             raise InputError("pressure is for boundary cp only; a cv wall is fixed (set n to change phi)",
                              key="pressure")

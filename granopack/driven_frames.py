@@ -27,8 +27,11 @@ from .driven import DrivenParameters, timeline
 from .errors import InputError
 from .io import Packing, read_lammps_dump
 
-__all__ = ["WALLS_NAME", "WALL_COLUMNS", "DrivenCheck", "Walls", "check", "frames", "read_walls"]
+__all__ = ["MAX_OVERLAP_RS", "WALLS_NAME", "WALL_COLUMNS", "DrivenCheck", "Walls", "check", "frames", "read_walls"]
 
+#: The largest overlap a driven run may show, in units of r_S (docs/driven.md: a kicked disk at
+#: the bumpers' top speed stays below it with the default stiffness); above it the runner fails.
+MAX_OVERLAP_RS = 0.05
 #: The per-tick file of the wall and the driving.
 WALLS_NAME = "walls.dat"
 #: Its columns: step; time (s); face, the y of the movable wall's face (m); vface, its velocity

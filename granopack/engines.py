@@ -24,6 +24,7 @@ rendering context is checked again to hold only numbers before any template sees
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import numbers
 import os
@@ -41,10 +42,15 @@ from .parameters import MAX_SEED, MIN_BOX_RADII, GrowthParameters
 __all__ = [
     "ENGINES",
     "MAX_SEED",
+    "PROTOCOLS",
     "Engine",
     "GrowthParameters",
+    "Protocol",
     "lookup",
+    "protocol_of",
+    "record_for",
     "register",
+    "register_protocol",
     "render",
     "render_context",
 ]
@@ -159,29 +165,35 @@ def _check_leaves(value, where: str = "context") -> None:
     raise TypeError(f"{where} must hold numbers only, got {type(value).__name__} {value!r}")
 
 
-def render_context(params: GrowthParameters, engine_name: str) -> dict:
-    """Everything a template sees: the parameters, the derived numbers, the engine's own.
+def render_context(params, engine_name: str) -> dict:
+    """Everything a template sees: the protocol's numbers, then the engine record's own.
 
     Parameters
     ----------
-    params : GrowthParameters
+    params : GrowthParameters or another protocol's parameters (:data:`PROTOCOLS`)
     engine_name : str
-        A name in :data:`ENGINES`.
+        A name in the protocol's engines (for Lubachevsky–Stillinger growth: :data:`ENGINES`).
 
     Returns
     -------
     dict
-        Shared by every engine: ``p`` (the parameters), ``species``, ``counts``,
+        For growth, shared by every engine: ``p`` (the parameters), ``species``, ``counts``,
         ``box_length``, ``r_small``, ``r_large``, ``skin``, ``seeds`` (one per species),
         ``diameters``; then the record's :attr:`Engine.context` (for LAMMPS ``masses``,
         ``density``, ``kn``, ``drag``; for YADE ``masses``, ``density``, ``young``,
-        ``poisson``, ``friction_angle``, ``cell_height``, ``drag_nu``). Numbers only.
+        ``poisson``, ``friction_angle``, ``cell_height``, ``drag_nu``). For another protocol,
+        its :attr:`Protocol.context`. Numbers only.
     """
-    record = lookup(engine_name)
-    if not isinstance(params, GrowthParameters):
-        raise InputError(f"params must be a GrowthParameters, got {type(params).__name__}", key="params")
+    protocol = protocol_of(params)
+    record = record_for(params, engine_name)
+    ctx = protocol.context(params) | record.context(params)
+    _check_leaves(ctx)
+    return ctx
+
+
+def _growth_context(params: GrowthParameters) -> dict:
     rs = params.r_small
-    ctx = {
+    return {
         "p": params.to_dict(),
         "species": len(params.radii),
         "counts": params.counts,
@@ -192,9 +204,6 @@ def render_context(params: GrowthParameters, engine_name: str) -> dict:
         "seeds": tuple(params.seed + 1 + k for k in range(len(params.radii))),
         "diameters": tuple(2.0 * r for r in params.radii),
     }
-    ctx |= record.context(params)
-    _check_leaves(ctx)
-    return ctx
 
 
 def render(params: GrowthParameters, engine_name: str, *, template_dir=None) -> str:
@@ -202,9 +211,9 @@ def render(params: GrowthParameters, engine_name: str, *, template_dir=None) -> 
 
     Parameters
     ----------
-    params : GrowthParameters
+    params : GrowthParameters or another protocol's parameters
     engine_name : str
-        A name in :data:`ENGINES`.
+        A name in the protocol's engines.
     template_dir : path-like, optional
         A folder of the user's templates searched before granopack's; granopack's stay
         reachable as ``granopack/<name>`` (:func:`granopack._templating.environment`).
@@ -223,7 +232,7 @@ def render(params: GrowthParameters, engine_name: str, *, template_dir=None) -> 
         which template and line.
     """
     ctx = render_context(params, engine_name)
-    return _templating.render(_templating.environment(template_dir), ENGINES[engine_name].template, ctx)
+    return _templating.render(_templating.environment(template_dir), record_for(params, engine_name).template, ctx)
 
 
 # --------------------------------------------------------------------------------------------
@@ -333,3 +342,107 @@ YADE = register(Engine(
     scratch_name=".yade-home",
     serial_reason="YADE runs one thread only (its multi-thread runs are not reproducible)",
 ))
+
+
+# --------------------------------------------------------------------------------------------
+# The protocols: what a run does (its parameters, its templates' numbers, the engines that run it)
+
+
+@dataclass(frozen=True)
+class Protocol:
+    """One protocol: how a packing is made, and by which engines.
+
+    Attributes
+    ----------
+    name : str
+        The one spelling (``--protocol``, the campaign file's ``engine.protocol``).
+    description : str
+        One line for ``--help``.
+    parameters : type
+        The frozen dataclass of its validated parameters (``GrowthParameters``,
+        ``DrivenParameters``): fields declared with ``parameters._param``.
+    context : callable
+        ``context(params) -> dict``: the numbers every engine's template of the protocol sees.
+    engines : callable
+        ``engines() -> {name: Engine}``: the records that run it (read when asked, so that an
+        engine registered later joins growth).
+    region : str or None
+        The analysis region of a run (``stats.parse_region`` text), None for every particle.
+    check : str
+        What the runner checks of the output (``runners.base.VERIFIERS``): ``"packing"`` (one
+        relaxed frame, its overlaps below the tolerance) or ``"frames"`` (the frames and the
+        wall file of a driven run).
+    folder : callable
+        ``folder(params, engine) -> str``: the default run folder's name under ``results/``.
+    parameters_key : str
+        Under which key ``packing.h5``'s parameters hold the run's parameters.
+    """
+
+    name: str
+    description: str
+    parameters: type
+    context: Callable[[object], dict]
+    engines: Callable[[], Mapping[str, Engine]]
+    folder: Callable[[object, str], str]
+    region: str | None = None
+    check: str = "packing"
+    parameters_key: str = "growth"
+
+
+#: Every protocol, by name. Read it, add to it with :func:`register_protocol` only.
+PROTOCOLS: Registry[Protocol] = Registry("protocol")
+
+
+def register_protocol(record: Protocol) -> Protocol:
+    """Add `record` to :data:`PROTOCOLS` (a name may be declared once)."""
+    return PROTOCOLS.add(record.name, record)
+
+
+def protocol_of(params) -> Protocol:
+    """The protocol whose parameters `params` are (InputError for anything else)."""
+    for record in PROTOCOLS.values():
+        if type(params) is record.parameters:
+            return record
+    kinds = ", ".join(r.parameters.__name__ for r in PROTOCOLS.values())
+    raise InputError(f"params must be one of {kinds}, got {type(params).__name__}", key="params")
+
+
+def record_for(params, engine_name) -> Engine:
+    """The engine record that runs `params`' protocol under the name `engine_name`."""
+    protocol = protocol_of(params)
+    engines = protocol.engines()
+    return engines[_checks.choice(engine_name, "engine", tuple(engines))]
+
+
+register_protocol(Protocol(
+    name="ls",
+    description="Lubachevsky-Stillinger growth in a periodic box (the default)",
+    parameters=GrowthParameters,
+    context=_growth_context,
+    engines=lambda: ENGINES,
+    folder=lambda p, engine: f"{engine}-n{p.n}-phi{p.phi:g}-mu{p.mu:g}-seed{p.seed}",
+))
+
+
+def _driven_protocol() -> Protocol:
+    from . import driven  # the protocol's own module (parameters, schedule, context)
+
+    lammps = dataclasses.replace(LAMMPS, name="lammps", template="lammps/in.driven.j2", input_name="in.driven",
+                                 context=lambda p: {})
+    return Protocol(
+        name="driven",
+        description="the paper's driven air table: bumper walls and a piston (cp) or a fixed wall (cv)",
+        parameters=driven.DrivenParameters,
+        context=driven.context,
+        engines=lambda: {"lammps": lammps},
+        folder=lambda p, engine: (f"{engine}-driven-{p.boundary}-n{p.n}"
+                                  + (f"-p{p.pressure:g}" if p.pressure is not None else "") + f"-mu{p.mu:g}-seed{p.seed}"),
+        region="centres=0.2",
+        check="frames",
+        parameters_key="driven",
+    )
+
+
+#: The paper's experiment in silico: ``templates/lammps/in.driven.j2`` through the LAMMPS
+#: record (same binary, command, failure lines, environment), ``granopack.driven`` for the rest.
+register_protocol(_driven_protocol())

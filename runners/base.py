@@ -28,7 +28,7 @@ from granopack import _checks
 from granopack._files import atomic_text
 from granopack._process import die_with_parent
 from granopack.contacts import area_fraction, max_overlap
-from granopack.engines import ENGINES, Engine, GrowthParameters, lookup, render
+from granopack.engines import ENGINES, PROTOCOLS, Engine, GrowthParameters, protocol_of, record_for, render
 from granopack.errors import InputError
 
 __all__ = [
@@ -54,6 +54,8 @@ TRAJECTORY_NAME = "traj.dump"
 PARAMETERS_NAME = "parameters.json"
 #: The analysis that `granopack run` writes after the run (a failed rerun must not leave the old one).
 ANALYSIS_NAME = "packing.h5"
+#: The per-tick wall file of a driven run (``granopack.driven_frames``).
+WALLS_NAME = "walls.dat"
 
 #: The most MPI ranks of a run, and the longest wall-clock timeout (s).
 MAX_RANKS = 256
@@ -131,10 +133,14 @@ class RunResult:
         ``done``, each a dict of numbers): its word, not a check.
     phi : float or None
         Global area fraction Σ π r² / box area from the radii and box in ``final.dump``
-        (None if the run was not verified).
+        (a driven run: the mean over its frames of Σ π r² / region area); None if the run was
+        not verified.
     max_overlap_rs : float or None
         Largest overlap in ``final.dump`` by granopack's periodic KD-tree check, in units of
-        r_S (None if the run was not verified).
+        r_S (a driven run: over all frames, walls included); None if the run was not verified.
+    checked : object or None
+        A driven run's :class:`granopack.driven_frames.DrivenCheck` (frames, escapes, force
+        balance, wall displacement); None otherwise.
     """
 
     engine: str
@@ -149,6 +155,21 @@ class RunResult:
     report: dict = field(default_factory=dict)
     phi: float | None = None
     max_overlap_rs: float | None = None
+    checked: object = None
+
+    @property
+    def protocol(self) -> str:
+        """The name of the run's protocol (``ls``, ``driven``)."""
+        return protocol_of(self.params).name
+
+    def packings(self):
+        """The frames to analyse: the final packing (growth), or every frame of a driven run,
+        each in the region of its walls (``granopack.driven_frames.frames``)."""
+        if PROTOCOLS[self.protocol].check == "frames":
+            from granopack.driven_frames import frames
+
+            return list(frames(self.run_dir, self.params))
+        return [self.packing()]
 
     def packing(self):
         """The final configuration read back from ``final.dump`` (a granopack.io.Packing)."""
@@ -162,14 +183,18 @@ class RunResult:
         return packing
 
     def stats(self):
-        """The measured local statistics of the final configuration (a granopack.stats.PooledStats).
+        """The measured local statistics of the run's frames, pooled (a granopack.stats.PooledStats),
+        in the protocol's analysis region (a driven run: the disks whose centres lie in the
+        central 20 % of the region).
 
-        Never refused as implausible (``allow_overlaps``): the runner has checked the grown
-        packing itself (its largest overlap against the tolerance).
+        Never refused as implausible (``allow_overlaps``): the runner has checked the packing
+        itself (its largest overlap against the tolerance).
         """
-        from granopack.stats import measure, pool
+        from granopack.stats import measure, parse_region, pool
 
-        return pool([measure(self.packing(), allow_overlaps=True)])
+        text = PROTOCOLS[self.protocol].region
+        region = None if text is None else parse_region(text)
+        return pool([measure(p, region=region, allow_overlaps=True) for p in self.packings()])
 
 
 def find_binary(name: str, engine: str, package: str | None = None) -> str:
@@ -192,7 +217,7 @@ def find_binary(name: str, engine: str, package: str | None = None) -> str:
     return path
 
 
-def prepare_run_dir(run_dir, engine: str, params: GrowthParameters, *, template_dir=None) -> tuple[Path, Path]:
+def prepare_run_dir(run_dir, engine: str, params, *, template_dir=None) -> tuple[Path, Path]:
     """Create the run folder, clear the outputs of an earlier run, write the input.
 
     Parameters
@@ -202,7 +227,7 @@ def prepare_run_dir(run_dir, engine: str, params: GrowthParameters, *, template_
         granopack writes there are replaced, anything else is left alone.
     engine : str
         A name in :data:`granopack.engines.ENGINES`.
-    params : GrowthParameters
+    params : GrowthParameters or another protocol's parameters
     template_dir : path-like, optional
         The user's template folder, searched first.
 
@@ -213,8 +238,7 @@ def prepare_run_dir(run_dir, engine: str, params: GrowthParameters, *, template_
     input_path : pathlib.Path
         The rendered input inside it.
     """
-    if not isinstance(params, GrowthParameters):
-        raise InputError(f"params must be a GrowthParameters, got {type(params).__name__}", key="params")
+    protocol = protocol_of(params)
     text = render(params, engine, template_dir=template_dir)  # before touching the disk
     folder = Path(os.fspath(run_dir)).absolute()
     if folder.exists() and not folder.is_dir():
@@ -222,14 +246,15 @@ def prepare_run_dir(run_dir, engine: str, params: GrowthParameters, *, template_
     folder.mkdir(parents=True, exist_ok=True)
     # the outputs of any engine: a folder reused with another engine keeps no stale log either
     logs = {name for record in ENGINES.values() for name in (record.output_name, record.log_name)}
-    for name in (DUMP_NAME, TRAJECTORY_NAME, PARAMETERS_NAME, ANALYSIS_NAME, *sorted(logs)):
+    for name in (DUMP_NAME, TRAJECTORY_NAME, PARAMETERS_NAME, ANALYSIS_NAME, WALLS_NAME, *sorted(logs)):
         stale = folder / name
         if stale.is_symlink() or stale.is_file():
             stale.unlink()
-    input_path = folder / ENGINES[engine].input_name
+    input_path = folder / record_for(params, engine).input_name
     # atomic (a full disk leaves no half-written input) and never through a link to elsewhere
     atomic_text(input_path, text)
-    parameters = json.dumps({"engine": engine, **params.to_dict()}, indent=1, sort_keys=True) + "\n"
+    parameters = json.dumps({"engine": engine, "protocol": protocol.name, **params.to_dict()}, indent=1,
+                            sort_keys=True) + "\n"
     atomic_text(folder / PARAMETERS_NAME, parameters)
     return folder, input_path
 
@@ -387,6 +412,41 @@ def verify_packing(result: RunResult) -> RunResult:
     return dataclasses.replace(result, phi=phi, max_overlap_rs=overlap_rs)
 
 
+def verify_frames(result: RunResult) -> RunResult:
+    """granopack's own check of a driven run (``granopack.driven_frames.check``): its frames
+    and wall file read back, escapes and overlaps counted, the wall's force and position.
+
+    Raises
+    ------
+    EngineFailedError
+        When a disk left the region, a frame is missing, or the largest overlap exceeds
+        ``driven_frames.MAX_OVERLAP_RS`` r_S (contacts too soft for the driving).
+    """
+    from granopack.driven_frames import MAX_OVERLAP_RS, check
+
+    common = dict(engine=result.engine, run_dir=result.run_dir, log_path=result.log_path, returncode=result.returncode)
+    try:
+        checked = check(result.run_dir, result.params)
+    except InputError as exc:
+        raise EngineFailedError(f"{result.engine}: {exc}", **common) from None
+    expected = result.params.frames
+    if checked.n_frames != expected:
+        raise EngineFailedError(f"{DUMP_NAME} holds {checked.n_frames} frames, expected {expected}", **common)
+    if checked.escaped:
+        raise EngineFailedError(f"{checked.escaped} disks left the region (granopack's own check of {DUMP_NAME})",
+                                **common)
+    if checked.max_overlap_rs > MAX_OVERLAP_RS:
+        raise EngineFailedError(
+            f"largest overlap {checked.max_overlap_rs:.3g} r_S in {DUMP_NAME} exceeds {MAX_OVERLAP_RS:g} r_S: the "
+            "contacts are too soft for the driving (raise stiffness, lower the bumper speed)", **common)
+    return dataclasses.replace(result, phi=checked.phi_global_mean, max_overlap_rs=checked.max_overlap_rs,
+                               checked=checked)
+
+
+#: The checks of a protocol's output (``Protocol.check``), by name.
+VERIFIERS = {"packing": verify_packing, "frames": verify_frames}
+
+
 def run(engine: str, params: GrowthParameters, run_dir, *, np: int = 1, timeout: float = 600.0,
         template_dir=None, verify: bool = True, **binaries: str) -> RunResult:
     """Render `engine`'s input into `run_dir`, run it there, check what it wrote.
@@ -395,10 +455,11 @@ def run(engine: str, params: GrowthParameters, run_dir, *, np: int = 1, timeout:
     ----------
     engine : str
         A name in :data:`granopack.engines.ENGINES`.
-    params : GrowthParameters
+    params : GrowthParameters or another protocol's parameters (``DrivenParameters``)
     run_dir : path-like
         The run folder, created if missing; the only place written (the input, the engine's
-        output and log, ``final.dump``, ``parameters.json``, ``traj.dump`` if asked for).
+        output and log, ``final.dump``, ``parameters.json``, ``traj.dump`` if asked for, a
+        driven run's ``walls.dat``).
     np : int
         MPI ranks, 1 ... 256 (default 1, the reproducible choice); more only for an engine
         whose record ``supports_mpi``.
@@ -409,7 +470,7 @@ def run(engine: str, params: GrowthParameters, run_dir, *, np: int = 1, timeout:
         The user's template folder, searched before granopack's.
     verify : bool
         Read ``final.dump`` back and check Φ and the largest overlap with granopack's own
-        KD-tree (default True).
+        KD-tree (default True); the protocol's check (``Protocol.check``, :data:`VERIFIERS`).
     **binaries : str
         Names or paths replacing the record's binaries (``lmp=``, ``mpirun=``, ``yade=``).
 
@@ -424,7 +485,7 @@ def run(engine: str, params: GrowthParameters, run_dir, *, np: int = 1, timeout:
     EngineNotFoundError, EngineTimeoutError, EngineFailedError, RelaxationError
         Subclasses of ``EngineError``, whose message ends with the tail of the log.
     """
-    record = lookup(engine)
+    record = record_for(params, engine)
     np = _checks.integer(np, "np", 1, MAX_RANKS)
     if np != 1 and not record.supports_mpi:
         raise InputError(f"np = {np!r}: {record.serial_reason}", key="np")
@@ -447,7 +508,7 @@ def run(engine: str, params: GrowthParameters, run_dir, *, np: int = 1, timeout:
                            error_lines=record.failure.findall(text))
     result = RunResult(record.name, params, folder, input_path, folder / record.log_name, folder / DUMP_NAME,
                        tuple(command), rc, wall, report)
-    return verify_packing(result) if verify else result
+    return VERIFIERS[protocol_of(params).check](result) if verify else result
 
 
 def _finder(record: Engine, replacements: dict):

@@ -1,8 +1,11 @@
 """`granopack render`: print the engine input that `granopack run` would run.
 
-The parameter options are generated from the fields of `GrowthParameters` (their metadata:
-help, placeholder, the example value `render` uses, whether `run` requires them), the engines
-from `ENGINES`: nothing is restated here.
+The parameter options are generated from the fields of every protocol's parameters
+(`PROTOCOLS`: `GrowthParameters` for ``--protocol ls``, `DrivenParameters` for ``driven``; their
+metadata: help, placeholder, the example value `render` uses, whether `run` requires them), the
+engines from each protocol's records: nothing is restated here. An option shared by two
+protocols (``--n``, ``--mu``) is one option; one that the chosen protocol does not have is an
+error.
 """
 from __future__ import annotations
 
@@ -12,7 +15,7 @@ import types
 import typing
 from dataclasses import MISSING, fields
 
-from ..engines import ENGINES, GrowthParameters, render
+from ..engines import PROTOCOLS, render
 from ._common import number, numbers
 
 
@@ -21,7 +24,7 @@ def _parser_of(annotation) -> typing.Callable[[str], object]:
     if isinstance(annotation, types.UnionType):  # int | None
         (annotation,) = [a for a in typing.get_args(annotation) if a is not type(None)]
     kind = typing.get_origin(annotation) or annotation
-    return {int: number(int), float: number(float), tuple: numbers}[kind]
+    return {int: number(int), float: number(float), tuple: numbers, str: str}[kind]
 
 
 def _shown(value) -> str:
@@ -32,35 +35,89 @@ def _shown(value) -> str:
     return f"{value:g}" if isinstance(value, float) else str(value)
 
 
+def _fields() -> dict:
+    """Option name -> [(protocol, field, type hint)] over every protocol, in declaration order."""
+    out: dict = {}
+    for protocol in PROTOCOLS.values():
+        hints = typing.get_type_hints(protocol.parameters)
+        for f in fields(protocol.parameters):
+            out.setdefault(f.name, []).append((protocol, f, hints[f.name]))
+    return out
+
+
+def _engines() -> dict:
+    """Engine name -> the protocols it runs."""
+    out: dict = {}
+    for protocol in PROTOCOLS.values():
+        for name in protocol.engines():
+            out.setdefault(name, []).append(protocol.name)
+    return out
+
+
 def add_parameter_arguments(p: argparse.ArgumentParser, *, required: bool) -> None:
-    """The growth parameters, shared by `render` and `run` (`required`: the fields marked
-    ``required_by_run`` have no default); ranges are checked by GrowthParameters."""
-    p.add_argument("--engine", choices=ENGINES, required=True, help=f"the engine: {' or '.join(ENGINES)}")
-    hints = typing.get_type_hints(GrowthParameters)
-    for f in fields(GrowthParameters):
+    """The parameters of every protocol, shared by `render` and `run` (`required`: the fields
+    marked ``required_by_run`` have no default); ranges are checked by the parameter classes,
+    which options the chosen protocol takes and needs by :func:`parameters_from`."""
+    p.add_argument("--protocol", choices=PROTOCOLS, default="ls",
+                   help="how the packing is made: " + "; ".join(f"{r.name}: {r.description}"
+                                                               for r in PROTOCOLS.values()) + " (default ls)")
+    engines = _engines()
+    p.add_argument("--engine", choices=engines, default=None,
+                   help="the engine: " + "; ".join(f"{name} ({', '.join(runs)})" for name, runs in engines.items())
+                   + "; required unless the protocol has one engine")
+    for name, declared in _fields().items():
+        protocol, f, hint = declared[0]
         meta = f.metadata
-        needed = required and meta["required_by_run"]
-        default = meta["example"] if f.default is MISSING else f.default
-        shown = meta["default_text"] or _shown(default)
-        # None on the command line means "GrowthParameters' default" (see from_options)
-        p.add_argument("--" + f.name.replace("_", "-"), dest=f.name, type=_parser_of(hints[f.name]),
-                       required=needed, default=None if needed or f.default is not MISSING else default,
-                       metavar=meta["metavar"], help=meta["help"] + ("" if needed else f" (default {shown})"))
+        defaults = []
+        for other, g, _ in declared:
+            if not (required and g.metadata["required_by_run"]):
+                default = g.metadata["example"] if g.default is MISSING else g.default
+                defaults.append((other.name, g.metadata["default_text"] or _shown(default)))
+        shown = "; ".join(text if k == 0 else f"{proto}: {text}" for k, (proto, text) in enumerate(defaults))
+        only = "" if len(declared) == len(PROTOCOLS) else f"{', '.join(d[0].name for d in declared)} only: "
+        # None on the command line means "the protocol's default" (see parameters_from)
+        p.add_argument("--" + name.replace("_", "-"), dest=name, type=_parser_of(hint), default=None,
+                       metavar=meta["metavar"],
+                       help=only + meta["help"] + (f" (default {shown})" if shown else ""))
     p.add_argument("--template-dir", metavar="DIR", default=None,
-                   help="a folder of your own templates (" + ", ".join(e.template for e in ENGINES.values())
+                   help="a folder of your own templates (" + ", ".join(
+                       sorted({e.template for r in PROTOCOLS.values() for e in r.engines().values()}))
                    + "), searched before granopack's; granopack's stay reachable as granopack/<name>")
+    p.set_defaults(parser=p, required_by_run=required)
 
 
-def parameters_from(args: argparse.Namespace) -> GrowthParameters:
-    """The validated parameter object from parsed arguments (InputError if out of range)."""
-    return GrowthParameters.from_options(**{f.name: getattr(args, f.name) for f in fields(GrowthParameters)})
+def parameters_from(args: argparse.Namespace):
+    """The validated parameter object of ``args.protocol`` from parsed arguments, and
+    ``args.engine`` resolved (the protocol's only engine when none is given). An option of
+    another protocol, or a missing required one, is a usage error (exit 2); a value out of
+    range an InputError."""
+    protocol = PROTOCOLS[args.protocol]
+    own = {f.name: f for f in fields(protocol.parameters)}
+    given = [name for name in _fields() if name not in own and getattr(args, name) is not None]
+    if given:
+        args.parser.error(f"--{given[0].replace('_', '-')} is not an option of --protocol {protocol.name}")
+    engines = protocol.engines()
+    if args.engine is None and len(engines) == 1:
+        args.engine = next(iter(engines))
+    missing = ["--engine"] if args.engine is None else []
+    if args.required_by_run:
+        missing += ["--" + name.replace("_", "-") for name, f in own.items()
+                    if f.metadata["required_by_run"] and getattr(args, name) is None]
+    if missing:
+        args.parser.error("the following arguments are required: " + ", ".join(missing))
+    if args.engine not in engines:
+        args.parser.error(f"--engine {args.engine!r} is not a valid option for --protocol {protocol.name}. "
+                          f"Please choose one of {', '.join(engines)}")
+    values = {name: f.metadata["example"] if getattr(args, name) is None and f.default is MISSING
+              else getattr(args, name) for name, f in own.items()}
+    return protocol.parameters.from_options(**values)
 
 
 def add_parser(sub) -> None:
     p = sub.add_parser(
         "render",
-        help="print the input of a Lubachevsky-Stillinger packing run for one engine ("
-        + ", ".join(ENGINES) + ")",
+        help="print the input of a packing run for one engine and protocol ("
+        + ", ".join(PROTOCOLS) + ")",
         description="Render the engine input for the given parameters and print it, exactly as "
         "`granopack run` would write it into its run folder.",
     )
@@ -69,6 +126,7 @@ def add_parser(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    text = render(parameters_from(args), args.engine, template_dir=args.template_dir)
+    params = parameters_from(args)
+    text = render(params, args.engine, template_dir=args.template_dir)
     sys.stdout.write(text)
     return 0

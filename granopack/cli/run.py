@@ -7,34 +7,41 @@ import time
 from pathlib import Path
 
 from .. import runners
-from ..engines import ENGINES
+from ..engines import PROTOCOLS
 from ..runners.base import ANALYSIS_NAME, MAX_RANKS, MAX_TIMEOUT_S
 from ._common import add_json_flag, number, print_json, print_table
 from .render import add_parameter_arguments, parameters_from
 
 #: The keys of `granopack run --json` required by the issue, then extras.
 JSON_KEYS = ("phi_global", "max_overlap_rs", "phi_mean", "phi_var", "s_mean_rs", "n_particles", "engine", "wall_s")
+#: What a run of several frames adds (``--protocol driven``: phi_mean and phi_var are then of the
+#: inner region pooled over the frames).
+FRAMES_KEYS = ("n_frames", "phi_global_mean", "wall_force_ratio", "wall_displacement", "escaped")
 
 
 def add_parser(sub) -> None:
     p = sub.add_parser(
         "run",
-        help="grow a packing with an engine (" + ", ".join(ENGINES) + "), check and analyse it, store it in a run "
-        "folder",
-        description="Render the Lubachevsky-Stillinger input, run the engine in the run folder (input, "
-        "log, final.dump), check final.dump with granopack's own KD-tree (global phi, largest overlap), "
-        "tessellate it and write packing.h5. Prints phi, the largest overlap / r_S, phi_mean, phi_var "
-        "and s_mean / r_S. An engine failure (exit code, ERROR line, lost atoms, timeout, relaxation "
-        "short of the tolerance) exits 1 with the tail of the engine's log.",
+        help="make a packing with an engine (--protocol " + " or ".join(PROTOCOLS) + "), check and analyse it, "
+        "store it in a run folder",
+        description="Render the engine input of the protocol (ls: Lubachevsky-Stillinger growth; driven: the "
+        "paper's bumper-driven air table, cp or cv), run the engine in the run folder (input, log, final.dump; "
+        "driven: every frame and walls.dat), check final.dump with granopack's own KD-tree (global phi, largest "
+        "overlap; driven: escapes, the wall's force and position), tessellate it and write packing.h5. Prints phi, "
+        "the largest overlap / r_S, phi_mean, phi_var and s_mean / r_S (driven: of the disks whose centres lie in "
+        "the central 20% of the region, pooled over the frames). An engine failure (exit code, ERROR line, lost "
+        "atoms, timeout, relaxation short of the tolerance, a disk out of the region) exits 1 with the tail of "
+        "the engine's log.",
     )
     add_parameter_arguments(p, required=True)
     p.add_argument("--timeout", type=number(float, 0.0, MAX_TIMEOUT_S, lo_open=True), default=3600.0, metavar="SEC",
                    help="wall-clock limit of the engine run, in seconds (default 3600)")
-    mpi = [name for name, record in ENGINES.items() if record.supports_mpi]
+    mpi = sorted({name for r in PROTOCOLS.values() for name, record in r.engines().items() if record.supports_mpi})
     p.add_argument("--np", type=number(int, 1, MAX_RANKS), default=1, metavar="K",
                    help=f"MPI ranks, for {', '.join(mpi)} (default 1, the reproducible choice)")
     p.add_argument("-o", "--output", metavar="DIR", default=None,
-                   help="run folder (default results/<engine>-n<N>-phi<PHI>-mu<MU>-seed<K>)")
+                   help="run folder (default results/<engine>-n<N>-phi<PHI>-mu<MU>-seed<K>; driven: "
+                   "results/<engine>-driven-<cp|cv>-n<N>[-p<P>]-mu<MU>-seed<K>)")
     add_json_flag(p)
     p.set_defaults(run=run)
 
@@ -44,9 +51,8 @@ def run(args: argparse.Namespace) -> int:
 
     start = time.perf_counter()
     params = parameters_from(args)
-    folder = Path(args.output) if args.output else Path(
-        "results", f"{args.engine}-n{params.n}-phi{params.phi:g}-mu{params.mu:g}-seed{params.seed}"
-    )
+    protocol = PROTOCOLS[args.protocol]
+    folder = Path(args.output) if args.output else Path("results", protocol.folder(params, args.engine))
     try:
         result = runners.run(args.engine, params, folder, np=args.np, timeout=args.timeout,
                              template_dir=args.template_dir)
@@ -59,7 +65,8 @@ def run(args: argparse.Namespace) -> int:
     analysis_start = time.perf_counter()
     pooled = result.stats()
     write_analysis(result.run_dir / ANALYSIS_NAME, pooled, parameters={
-        "generator": "granopack run", "engine": result.engine, "growth": params.to_dict(),
+        "generator": "granopack run", "engine": result.engine, "protocol": protocol.name,
+        protocol.parameters_key: params.to_dict(), "region": protocol.region,
         "max_overlap_rs": result.max_overlap_rs, "phi_global": result.phi,
     })
     summary = pooled.summary()
@@ -72,19 +79,23 @@ def run(args: argparse.Namespace) -> int:
         "s_mean_rs": summary["s_mean_rs"],
         "n_particles": params.n,
         "engine": result.engine,
+        "protocol": protocol.name,
         "wall_s": end - start,
         "engine_s": result.wall_s,
         "analysis_s": end - analysis_start,
         "run_dir": str(result.run_dir),
     }
+    rows = [("engine", out["engine"]), ("particles", out["n_particles"]),
+            ("phi (global)", out["phi_global"]), ("largest overlap / r_S", out["max_overlap_rs"]),
+            ("phi_mean (φ̄)", out["phi_mean"]), ("phi_var (σ²)", out["phi_var"]),
+            ("s_mean / r_S", out["s_mean_rs"])]
+    if result.checked is not None:
+        checked = {key: getattr(result.checked, key) for key in FRAMES_KEYS}
+        out |= checked
+        rows += [(key.replace("_", " "), value) for key, value in checked.items()]
+    rows += [("wall time / s", out["wall_s"]), ("engine time / s", out["engine_s"]), ("run folder", out["run_dir"])]
     if args.json:
         print_json(out)
     else:
-        print_table([
-            ("engine", out["engine"]), ("particles", out["n_particles"]),
-            ("phi (global)", out["phi_global"]), ("largest overlap / r_S", out["max_overlap_rs"]),
-            ("phi_mean (φ̄)", out["phi_mean"]), ("phi_var (σ²)", out["phi_var"]),
-            ("s_mean / r_S", out["s_mean_rs"]), ("wall time / s", out["wall_s"]),
-            ("engine time / s", out["engine_s"]), ("run folder", out["run_dir"]),
-        ])
+        print_table(rows)
     return 0
