@@ -73,12 +73,12 @@ def add_parameter_arguments(p: argparse.ArgumentParser, *, required: bool) -> No
             if not (required and g.metadata["required_by_run"]):
                 default = g.metadata["example"] if g.default is MISSING else g.default
                 defaults.append((other.name, g.metadata["default_text"] or _shown(default)))
-        shown = "; ".join(text if k == 0 else f"{proto}: {text}" for k, (proto, text) in enumerate(defaults))
-        only = "" if len(declared) == len(PROTOCOLS) else f"{', '.join(d[0].name for d in declared)} only: "
+        shown = "".join(f" (default {text})" if k == 0 else f" [{proto}: {text}]"
+                        for k, (proto, text) in enumerate(defaults))
+        only = "" if len(declared) == len(PROTOCOLS) else f" [{', '.join(d[0].name for d in declared)} only]"
         # None on the command line means "the protocol's default" (see parameters_from)
         p.add_argument("--" + name.replace("_", "-"), dest=name, type=_parser_of(hint), default=None,
-                       metavar=meta["metavar"],
-                       help=only + meta["help"] + (f" (default {shown})" if shown else ""))
+                       metavar=meta["metavar"], help=meta["help"] + shown + only)
     p.add_argument("--template-dir", metavar="DIR", default=None,
                    help="a folder of your own templates (" + ", ".join(
                        sorted({e.template for r in PROTOCOLS.values() for e in r.engines().values()}))
