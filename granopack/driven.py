@@ -443,13 +443,13 @@ def timeline(p: DrivenParameters) -> Timeline:
     `equilibrate`, then the frames."""
     positions, _ = initial_positions(p)
     _, r_p, _ = piston_atoms(p)
-    y_start = float(positions[:, 1].max()) + p.r_large + LATTICE_GAP_RS * p.r_small + r_p
     face = p.width if p.boundary == "cv" else p.disk_area / (p.width * CP_START_PHI)
     y_target = face + r_p
-    travel = max(0.0, y_start - y_target)
-    compress = int(math.ceil(travel / (COMPRESS_SPEED * p.fire_interval))) if travel > 0 else 0
+    # the wall starts above the lattice, or at its working height if the lattice is lower
+    y_start = max(y_target, float(positions[:, 1].max()) + p.r_large + LATTICE_GAP_RS * p.r_small + r_p)
+    compress = int(math.ceil((y_start - y_target) / (COMPRESS_SPEED * p.fire_interval)))
     return Timeline(compress, p.equilibrate_ticks, p.frames * p.frame_ticks, p.steps_per_fire, p.fire_interval,
-                    y_start, y_target if compress else y_start)
+                    y_start, y_target)
 
 
 def context(p: DrivenParameters) -> dict:

@@ -168,7 +168,8 @@ def check(run_dir, params: DrivenParameters) -> DrivenCheck:
         box = Box((0.0, 0.0), (width, face), (False, False))
         if inside.sum() > 1:
             worst = max(worst, max_overlap(raw.positions[inside], r[inside], box))
-        wall = np.concatenate([r - x, r - (width - x), r - y, r - (face - y)])
+        xi, yi, ri = x[inside], y[inside], r[inside]
+        wall = np.concatenate([ri - xi, ri - (width - xi), ri - yi, ri - (face - yi), [0.0]])
         worst = max(worst, float(wall.max()))
         phis.append(params.disk_area / (width * face))
     keep = production(walls, params)
