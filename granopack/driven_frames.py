@@ -63,7 +63,7 @@ class Walls:
 
 
 def read_walls(path) -> Walls:
-    """Read ``walls.dat`` (InputError if it is missing, empty or malformed)."""
+    """Read ``walls.dat``, one row per tick (InputError if it is missing, empty or malformed)."""
     path = Path(path)
     try:
         table = np.loadtxt(path, comments="#", ndmin=2)
@@ -72,6 +72,7 @@ def read_walls(path) -> Walls:
     if table.shape[0] == 0 or table.shape[1] < len(WALL_COLUMNS) + 1:
         raise InputError(f"{path}: expected lines of {len(WALL_COLUMNS)} numbers and the fired pairs, "
                          f"got shape {table.shape}")
+    table = table[table[:, 0] > 0]  # LAMMPS also prints the start (step 0), before any tick
     cols = {name: np.ascontiguousarray(table[:, k]) for k, name in enumerate(WALL_COLUMNS)}
     cols["step"] = cols["step"].astype(np.int64)
     return Walls(**cols, pairs=table[:, len(WALL_COLUMNS):].astype(np.int64))
