@@ -19,7 +19,7 @@ import tomllib
 from pathlib import Path
 from typing import Any, Callable
 
-from .engines import ENGINES
+from .engines import PROTOCOLS
 from .parameters import MAX_SEED, GrowthParameters
 from . import _checks
 from .errors import InputError
@@ -29,8 +29,20 @@ from .scheduling import LOCAL, BatchSettings, executor_kinds
 
 NAME = re.compile(r"[A-Za-z0-9_-]{1,64}")
 MAX_POINTS = 10_000
-#: Engine parameters a campaign may set; the seed is derived per point, never given.
+#: Engine parameters a campaign may set (growth; another protocol: its parameters' fields); the
+#: seed is derived per point, never given.
 ENGINE_FIELDS = tuple(f for f in GrowthParameters.field_names() if f != "seed")
+
+
+def engine_fields(protocol: str) -> tuple[str, ...]:
+    """The ``[engine]``/``[sweep]`` keys of `protocol`'s parameters (the seed aside)."""
+    return tuple(f for f in PROTOCOLS[protocol].parameters.field_names() if f != "seed")
+
+
+def _required_fields(protocol: str) -> tuple[str, ...]:
+    """The fields a campaign must give (those without a default)."""
+    return tuple(f.name for f in dataclasses.fields(PROTOCOLS[protocol].parameters)
+                 if f.default is dataclasses.MISSING)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -46,8 +58,8 @@ class Point:
         model settings. A stored result with this key is this point's result.
     engine : str
         ``"lammps"`` or ``"yade"``.
-    params : GrowthParameters
-        Everything the engine run needs.
+    params : GrowthParameters or DrivenParameters
+        Everything the engine run needs (of the campaign's ``engine.protocol``).
     replica : int
         Replica number, 0 ... replicas − 1.
     swept : dict
@@ -57,7 +69,7 @@ class Point:
     index: int
     key: str
     engine: str
-    params: GrowthParameters
+    params: Any
     replica: int
     swept: dict
 
@@ -79,6 +91,7 @@ class Campaign:
     analysis: dict
     model: dict
     executor: dict
+    protocol: str = "ls"
 
     @property
     def points(self) -> list[Point]:
@@ -92,7 +105,7 @@ class Campaign:
                 for replica in range(self.replicas):
                     base = {**self.engine_params, **swept}
                     seed = derive_seed(self.seed, self.engine, base, replica)
-                    params = GrowthParameters(**base, seed=seed)
+                    params = PROTOCOLS[self.protocol].parameters(**base, seed=seed)
                     key = point_key(self.engine, params, self.analysis, self.model)
                     out.append(Point(len(out), key, self.engine, params, replica, swept))
         return out
@@ -104,7 +117,7 @@ def derive_seed(campaign_seed: int, engine: str, params: dict, replica: int) -> 
     return int(hashlib.sha256(text.encode()).hexdigest(), 16) % MAX_SEED + 1
 
 
-def point_key(engine: str, params: GrowthParameters, analysis: dict, model: dict) -> str:
+def point_key(engine: str, params, analysis: dict, model: dict) -> str:
     """16 hex digits identifying everything that determines a point's stored result."""
     text = json.dumps([engine, params.to_dict(), analysis, model], sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
@@ -162,15 +175,17 @@ def _campaign(path: Path, doc: dict, *, check_output: bool = True) -> Campaign:
     output = output if output.is_absolute() else (path.resolve().parent / output)
 
     eng = _table(doc, "engine")
-    _keys(eng, "engine", {"name", "timeout", "template_dir", *ENGINE_FIELDS}, required={"name"})
-    engine = _checks.choice(_value(eng, "engine.name"), "engine.name", ENGINES)
+    protocol = _checks.choice(_value(eng, "engine.protocol", "ls"), "engine.protocol", PROTOCOLS)
+    fields = engine_fields(protocol)
+    _keys(eng, "engine", {"name", "protocol", "timeout", "template_dir", *fields}, required={"name"})
+    engine = _checks.choice(_value(eng, "engine.name"), "engine.name", PROTOCOLS[protocol].engines())
     timeout = _checks.number(_value(eng, "engine.timeout", 3600.0), "engine.timeout", 1.0, 7 * 24 * 3600.0)
     template_dir = None
     if "template_dir" in eng:
         template_dir = path.resolve().parent / _checks.string(eng["template_dir"], "engine.template_dir")
         if not template_dir.is_dir():
             raise InputError(f"engine.template_dir: {template_dir} is not a folder")
-    engine_params = {k: v for k, v in eng.items() if k not in ("name", "timeout", "template_dir")}
+    engine_params = {k: v for k, v in eng.items() if k not in ("name", "protocol", "timeout", "template_dir")}
 
     raw = doc.get("sweep", [{}])
     tables = raw if isinstance(raw, list) else [raw]
@@ -179,7 +194,7 @@ def _campaign(path: Path, doc: dict, *, check_output: bool = True) -> Campaign:
     sweep = []
     for number, table in enumerate(tables):
         where = "sweep" if not isinstance(raw, list) else f"sweep[{number}]"
-        _keys(table, where, set(ENGINE_FIELDS))
+        _keys(table, where, set(fields))
         for k, values in table.items():
             if not isinstance(values, list) or not values:
                 raise InputError(f"{where}.{k} must be a non-empty list of values, got {values!r}")
@@ -187,13 +202,17 @@ def _campaign(path: Path, doc: dict, *, check_output: bool = True) -> Campaign:
                 raise InputError(f"{where}.{k} has {len(values)} values; at most {MAX_POINTS}")
             if k in eng:
                 raise InputError(f"{k} is set in both [engine] and [{where}]; give it in one place")
-        if "n" not in eng and "n" not in table or "phi" not in eng and "phi" not in table:
-            raise InputError(f"engine.n and engine.phi (or {where}.n / {where}.phi) are required")
+        required = _required_fields(protocol)
+        if any(f not in eng and f not in table for f in required):
+            raise InputError(" and ".join(f"engine.{f}" for f in required) + " (or "
+                             + " / ".join(f"{where}.{f}" for f in required) + ") are required")
         firsts = {kk: vv[0] for kk, vv in table.items()}
-        _engine_params({**engine_params, **firsts}, lambda field: f"{where}.{field}[0]" if field in table else f"engine.{field}")
+        check = PROTOCOLS[protocol].parameters
+        _engine_params(check, {**engine_params, **firsts},
+                       lambda field: f"{where}.{field}[0]" if field in table else f"engine.{field}")
         for k, values in table.items():  # every value must make valid parameters on its own
             for i, value in enumerate(values):
-                _engine_params({**engine_params, **firsts, k: value}, lambda field: f"{where}.{k}[{i}]")
+                _engine_params(check, {**engine_params, **firsts, k: value}, lambda field: f"{where}.{k}[{i}]")
         sweep.append(table)
     total = replicas * sum(math.prod(len(v) for v in t.values()) for t in sweep)
     if total > MAX_POINTS:
@@ -231,14 +250,14 @@ def _campaign(path: Path, doc: dict, *, check_output: bool = True) -> Campaign:
         executor = {"kind": kind, "jobs": jobs,
                     "batch": BatchSettings.from_table(executor, base_dir=path.resolve().parent, extra_keys=("jobs",))}
     return Campaign(path, name, seed, replicas, output, engine, engine_params, timeout, template_dir, sweep,
-                    analysis, model, executor)
+                    analysis, model, executor, protocol)
 
 
-def _engine_params(params: dict, where: Callable[[str], str]) -> GrowthParameters:
-    """GrowthParameters from `params`, or its InputError prefixed with where(field), the
-    field the error names (`InputError.field`)."""
+def _engine_params(kind: type, params: dict, where: Callable[[str], str]):
+    """`kind` (the protocol's parameters) from `params`, or its InputError prefixed with
+    where(field), the field the error names (`InputError.field`)."""
     try:
-        return GrowthParameters(**params, seed=1)
+        return kind(**params, seed=1)
     except InputError as exc:
         raise exc.at(where(exc.field)) from None
 

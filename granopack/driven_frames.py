@@ -141,6 +141,13 @@ class DrivenCheck:
         """Mean of :attr:`phi_global` over the frames."""
         return float(np.mean(self.phi_global)) if self.phi_global.size else math.nan
 
+    def summary(self) -> dict:
+        """The scalars, JSON-ready (None for what the boundary does not have)."""
+        out = {k: getattr(self, k) for k in ("n_frames", "escaped", "max_overlap_rs", "phi_global_mean",
+                                             "wall_force_ratio", "wall_displacement", "face_mean", "face_std",
+                                             "ke_mean", "ke_max")}
+        return {k: (float(v) if isinstance(v, float) else v) for k, v in out.items()}
+
 
 def production(walls: Walls, params: DrivenParameters) -> np.ndarray:
     """(T,) bool: the ticks of the production (after the compression and the equilibration)."""

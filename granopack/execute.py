@@ -20,6 +20,7 @@ from __future__ import annotations
 import contextlib
 import fcntl
 import json
+import math
 import os
 import signal
 import socket
@@ -187,11 +188,15 @@ def _run_claimed(campaign: Campaign, point: Point, folder: Path, ranks: int) -> 
         )
         meta = {
             "key": point.key, "index": point.index, "replica": point.replica, "engine": point.engine,
-            "seed": point.params.seed, "phi_target": point.params.phi, "mu": point.params.mu,
+            "protocol": campaign.protocol, "seed": point.params.seed, "mu": point.params.mu,
+            # growth aims at a Φ; a driven run has none (its Φ comes out, in "checked")
+            "phi_target": float(getattr(point.params, "phi", math.nan)),
             "parameters": point.params.to_dict(), "swept": point.swept,
             "phi_global": result.phi, "max_overlap_rs": result.max_overlap_rs,
             "engine_wall_s": result.wall_s, "wall_s": time.perf_counter() - start,
         }
+        if result.checked is not None:
+            meta["checked"] = result.checked.summary()
         write_point(folder / RESULT_NAME, pooled, meta=meta, models=models,
                     parameters={"campaign": campaign.name, "analysis": campaign.analysis, "model": model})
         return Outcome(point.index, point.key, "done", wall_s=time.perf_counter() - start)

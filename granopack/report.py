@@ -120,6 +120,9 @@ def campaign_report(folder) -> dict:
 
     folder = Path(folder)
     attrs, points, failures = read_campaign(folder / "campaign.h5")
+    from .report_driven import campaign_report as driven_report, is_driven  # the driven protocol's report
+    if is_driven(points):
+        return driven_report(folder)
     if not points:
         raise InputError(f"{folder}: no finished points yet; nothing to report")
     runs = []

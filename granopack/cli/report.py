@@ -38,5 +38,8 @@ def run(args: argparse.Namespace) -> int:
         for mu, fit in summary["by_mu"].items():
             print(f"  mu = {mu} alone ({fit['points']} points): phi(sigma^2 = 0) = "
                   f"{fit['intercept']:.4f} +- {fit['intercept_err']:.4f}")
+    for verdict in ("collapse_mu", "collapse_boundary"):  # a driven campaign: do the groups collapse?
+        if verdict in summary:
+            print(summary[verdict][1])
     print(f"report: {summary['report']}")
     return 0
