@@ -148,7 +148,7 @@ class DrivenParameters:
                        partial(integer, lo=0, hi=MAX_SEED), 0, required_by_run=True)
     frames: int = _param("frames written to final.dump", partial(integer, lo=1, hi=10**7), 20)
     frame_interval: float = _param("seconds between two frames (a multiple of fire_interval)",
-                                   partial(number, lo=0.0, hi=1e4, lo_open=True), 2.0, metavar="SEC")
+                                   partial(number, lo=0.0, hi=1e4, lo_open=True), 5.0, metavar="SEC")
     equilibrate: float = _param("seconds of driving before the first frame (a multiple of fire_interval)",
                                 partial(number, lo=0.0, hi=1e6), 20.0, metavar="SEC")
     width: float = _param("width W of the region in m (and its height in cv)",
