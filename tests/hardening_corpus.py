@@ -20,6 +20,7 @@ GOOD_DUMP = Path(__file__).parent / "data" / "square4.dump"
 #: How a dump or table is analysed: every output asked for, so that "nothing left" means something.
 ANALYZE = ("analyze", "{f}", "-o", "out.h5", "--plot", "plots")
 RUN = ("run", "--engine", "lammps", "--n", "300", "--phi", "0.7", "--mu", "0.5", "--seed", "1", "-o", "run")
+DRIVEN = ("run", "--protocol", "driven", "--n", "186", "--mu", "0.5", "--seed", "1", "-o", "run")
 
 
 @dataclass(frozen=True)
@@ -187,6 +188,14 @@ CORPUS: list[Bad] = [
     _cli("run_timeout_zero", RUN + ("--timeout", "0"), "--timeout: expected > 0.0", "run --timeout 0"),
     _cli("run_np_zero", RUN + ("--np", "0"), "--np: expected >= 1", "run --np 0"),
     _cli("run_np_huge", RUN + ("--np", "300"), "--np: expected <= 256", "run --np 300"),
+    _cli("driven_phi", DRIVEN + ("--boundary", "cp", "--phi", "0.7"), "--phi is not an option of --protocol driven",
+         "run --protocol driven --phi (a growth option)"),
+    _cli("driven_no_boundary", DRIVEN, "the following arguments are required: --boundary",
+         "run --protocol driven without --boundary"),
+    _cli("driven_cv_pressure", DRIVEN + ("--boundary", "cv", "--pressure", "1"), "pressure is for boundary cp only",
+         "run --protocol driven --boundary cv --pressure 1 (a fixed wall has no load)"),
+    _cli("driven_interval_off_tick", DRIVEN + ("--boundary", "cp", "--frame-interval", "0.25"),
+         "frame_interval must be a multiple of fire_interval", "run --protocol driven --frame-interval 0.25"),
     _cli("run_growth_zero", RUN + ("--growth-steps", "0"), "growth_steps must be in [1", "run --growth-steps 0"),
     _cli("run_weights_mismatch", RUN + ("--radii", "43,29", "--weights", "1"), "weights must have one entry per radius",
          "run --radii 43,29 --weights 1"),

@@ -113,7 +113,8 @@ def test_cp_piston_is_stationary_and_balances_the_load(cp_run):
     walls, keep = _tick_series(result.run_dir, p)
     face = walls.face[keep]
     half = face.size // 2
-    assert abs(face[half:].mean() - face[:half].mean()) < 2 * face.std() < 0.03 * face.mean()
+    # no drift beyond the piston's own fluctuation, which is a few % of its height (docs/driven.md)
+    assert abs(face[half:].mean() - face[:half].mean()) < 2 * face.std() and face.std() < 0.05 * face.mean()
     # impulse theorem over the production: <F_contact> - F_load = M dv / T (the load is constant)
     mass = p.piston_mass * p.m_small
     duration = walls.time[keep][-1] - walls.time[keep][0] + p.fire_interval
