@@ -19,6 +19,13 @@ check) is read by ``runners`` only. ``granopack.cli.render``/``run``, ``granopac
 To add an engine: write its template under ``templates/<name>/`` and :func:`register` an
 :class:`Engine` at the bottom of this module (``docs/architecture.md``).
 
+Protocols (:data:`PROTOCOLS`): what a run does. ``ls`` (Lubachevsky–Stillinger growth, the
+default, run by every engine of :data:`ENGINES`) and ``driven`` (the paper's air table,
+``granopack.driven``, run by a LAMMPS record with its own template). A protocol is one
+:class:`Protocol` record: its parameters class, the numbers its templates share, its engine
+records, its analysis region and which runner check its output gets. :func:`render` and the
+runner find the protocol from the type of the parameters (:func:`protocol_of`).
+
 Nothing the user types reaches a template as text: the parameters are numbers only, and the
 rendering context is checked again to hold only numbers before any template sees it.
 """
@@ -33,7 +40,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Mapping
 
-from . import _checks, _templating
+from . import _checks, _templating, driven
 from ._checks import Alphabet
 from ._registry import Registry
 from .errors import InputError
@@ -424,25 +431,19 @@ register_protocol(Protocol(
 ))
 
 
-def _driven_protocol() -> Protocol:
-    from . import driven  # the protocol's own module (parameters, schedule, context)
-
-    lammps = dataclasses.replace(LAMMPS, name="lammps", template="lammps/in.driven.j2", input_name="in.driven",
-                                 context=lambda p: {})
-    return Protocol(
-        name="driven",
-        description="the paper's driven air table: bumper walls and a piston (cp) or a fixed wall (cv)",
-        parameters=driven.DrivenParameters,
-        context=driven.context,
-        engines=lambda: {"lammps": lammps},
-        folder=lambda p, engine: (f"{engine}-driven-{p.boundary}-n{p.n}"
-                                  + (f"-p{p.pressure:g}" if p.pressure is not None else "") + f"-mu{p.mu:g}-seed{p.seed}"),
-        region="centres=0.2",
-        check="frames",
-        parameters_key="driven",
-    )
-
-
 #: The paper's experiment in silico: ``templates/lammps/in.driven.j2`` through the LAMMPS
 #: record (same binary, command, failure lines, environment), ``granopack.driven`` for the rest.
-register_protocol(_driven_protocol())
+_LAMMPS_DRIVEN = dataclasses.replace(LAMMPS, template="lammps/in.driven.j2", input_name="in.driven",
+                                     context=lambda p: {})
+register_protocol(Protocol(
+    name="driven",
+    description="the paper's driven air table: bumper walls and a piston (cp) or a fixed wall (cv)",
+    parameters=driven.DrivenParameters,
+    context=driven.context,
+    engines=lambda: {"lammps": _LAMMPS_DRIVEN},
+    folder=lambda p, engine: (f"{engine}-driven-{p.boundary}-n{p.n}" + (f"-p{p.pressure:g}" if p.pressure else "")
+                              + f"-mu{p.mu:g}-seed{p.seed}"),
+    region="centres=0.2",
+    check="frames",
+    parameters_key="driven",
+))
