@@ -112,8 +112,12 @@ def _eos_figure(runs, path) -> str:
         for a in (ax, inset):
             a.plot([r["pressure"] for r in sel], [r["phi_mean"] for r in sel], _marker(mu, mus) + "-", mfc="none",
                    lw=0.6, label=f"μ = {mu:g}")
+    from matplotlib.ticker import NullFormatter
+
     inset.set_xscale("log")
+    inset.xaxis.set_minor_formatter(NullFormatter())
     inset.tick_params(labelsize=6)
+    inset.set_xlabel("P̃ (log scale)", fontsize=6)
     ax.set_xlabel("P̃ = m / m_S (dimensionless)")
     ax.set_ylabel("φ̄ (inner 20 %)")
     ax.set_title("equation of state, constant pressure")
