@@ -141,6 +141,8 @@ class RunResult:
     checked : object or None
         A driven run's :class:`granopack.driven_frames.DrivenCheck` (frames, escapes, force
         balance, wall displacement); None otherwise.
+    protocol : str
+        The name of the run's protocol in ``granopack.engines.PROTOCOLS`` (``ls``, ``driven``).
     """
 
     engine: str
@@ -156,11 +158,7 @@ class RunResult:
     phi: float | None = None
     max_overlap_rs: float | None = None
     checked: object = None
-
-    @property
-    def protocol(self) -> str:
-        """The name of the run's protocol (``ls``, ``driven``)."""
-        return protocol_of(self.params).name
+    protocol: str = "ls"
 
     def packings(self):
         """The frames to analyse: the final packing (growth), or every frame of a driven run,
@@ -506,9 +504,10 @@ def run(engine: str, params: GrowthParameters, run_dir, *, np: int = 1, timeout:
     text = output.read_text(encoding="utf-8", errors="replace")
     report = check_outcome(engine=record.name, params=params, run_dir=folder, log_path=output, rc=rc, text=text,
                            error_lines=record.failure.findall(text))
+    protocol = protocol_of(params)
     result = RunResult(record.name, params, folder, input_path, folder / record.log_name, folder / DUMP_NAME,
-                       tuple(command), rc, wall, report)
-    return VERIFIERS[protocol_of(params).check](result) if verify else result
+                       tuple(command), rc, wall, report, protocol=protocol.name)
+    return VERIFIERS[protocol.check](result) if verify else result
 
 
 def _finder(record: Engine, replacements: dict):
