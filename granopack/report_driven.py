@@ -32,7 +32,8 @@ from ._constants import PAPER_INTERCEPT
 from ._files import atomic_text
 from .errors import InputError
 from .families import GAP_FAMILIES
-from .report import REPORT_NAME, LineFit, fit_variance_line
+from .fitting import LineFit, fit_variance_line
+from .report import REPORT_NAME
 
 __all__ = ["FIGURES", "campaign_report", "collapse", "is_driven"]
 
