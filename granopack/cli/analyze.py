@@ -58,9 +58,10 @@ def add_parser(sub) -> None:
     )
     p.add_argument("inputs", nargs="+", metavar="DUMP", help="input files, analysed in the order given")
     p.add_argument("-o", "--output", metavar="OUT.h5", help="write every sample to an HDF5 analysis file (docs/hdf5.md)")
-    p.add_argument("--region", metavar="inner=FRACTION", type=_typed(parse_region),
-                   help="count only particles whose whole cell lies in the central FRACTION of the box area "
-                   "(the paper keeps inner=0.2 of its bounded packings; default: every particle)")
+    p.add_argument("--region", metavar="inner=FRACTION|centres=FRACTION", type=_typed(parse_region),
+                   help="count only particles whose whole cell (inner=) or whose centre (centres=) lies in the "
+                   "central FRACTION of the box area (the paper keeps the disks of its inner 20%%, centres=0.2; "
+                   "default: every particle)")
     p.add_argument("--allow-overlaps", action="store_true",
                    help="analyse a packing whose global area fraction exceeds 1 or with more than 10%% of its "
                    "cells empty (refused by default: usually radii typed as diameters or the wrong radius column)")
