@@ -33,7 +33,7 @@ from ._files import atomic_text
 from .errors import InputError
 from .families import GAP_FAMILIES
 from .fitting import LineFit, fit_variance_line
-from .report import REPORT_NAME
+from .report import REPORT_NAME, paper_statements
 
 __all__ = ["FIGURES", "campaign_report", "collapse", "is_driven"]
 
@@ -227,6 +227,7 @@ def campaign_report(folder) -> dict:
            else {k: v for k, v in _fit_dict(fit).items() if k != "points"}),
         "by_mu": mu_fits, "by_boundary": boundary_fits,
         "collapse_mu": collapse(mu_fits), "collapse_boundary": collapse(boundary_fits),
+        "protocols": ["driven"], "paper": {"driven": paper_statements("driven", runs, points, fit, None)},
         "figures": [str(f) for f in figures], "report": str(folder / REPORT_NAME),
         "runs": [{k: v for k, v in r.items() if k != "_pooled"} for r in runs],
     }
@@ -249,7 +250,11 @@ def _write_markdown(path: Path, s: dict) -> None:
         lines += [f"| {title} {k} | {f['points']} | {f['intercept']:.4f} ± {f['intercept_err']:.4f} | "
                   f"{f['slope']:.4g} ± {f['slope_err']:.2g} |" for k, f in fits.items()]
         lines += ["", sentence, ""]
-    lines += [f"![{name}]({name})" for name in FIGURES] + [""]
+    paper = s["paper"]["driven"]
+    lines += [f"## Beside the paper ({paper['system']})", "", paper["description"] + ".", ""]
+    lines += [f"- {st['source']}: the paper: {st['paper']}. Here: {st['here']} "
+              f"[{ {True: 'agrees', False: 'differs', None: 'see above'}[st['agrees']] }]" for st in paper["statements"]]
+    lines += [""] + [f"![{name}]({name})" for name in FIGURES] + [""]
     head = ["boundary", "P̃", "N", "μ", "frames", "Φ", "F/load", "φ̄", "σ²", "s̄/r_S", "std(s)/r_S", "s_max/r_S"]
     families = sorted({f for r in s["runs"] for f in r["model"]})
     head += [f"σ² model, {f}" for f in families]

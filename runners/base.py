@@ -180,9 +180,10 @@ class RunResult:
                                     log_path=self.log_path, returncode=self.returncode)
         return packing
 
-    def stats(self):
+    def stats(self, region=None):
         """The measured local statistics of the run's frames, pooled (a granopack.stats.PooledStats),
-        in the protocol's analysis region (a driven run: the disks whose centres lie in the
+        of the particles inside `region` (a granopack.stats.Region); None: the protocol's own
+        analysis region (growth: every cell; a driven run: the disks whose centres lie in the
         central 20 % of the region).
 
         Never refused as implausible (``allow_overlaps``): the runner has checked the packing
@@ -191,7 +192,8 @@ class RunResult:
         from granopack.stats import measure, parse_region, pool
 
         text = PROTOCOLS[self.protocol].region
-        region = None if text is None else parse_region(text)
+        if region is None and text is not None:
+            region = parse_region(text)
         return pool([measure(p, region=region, allow_overlaps=True) for p in self.packings()])
 
 
