@@ -45,8 +45,9 @@ COLLAPSE_SIGMAS = 2.0
 
 
 def is_driven(points) -> bool:
-    """Whether a campaign's points are driven runs."""
-    return bool(points) and all(p.meta.get("protocol", "ls") == "driven" for p in points)
+    """Whether a campaign's points are driven runs of this protocol (their run check stored:
+    ``/point`` attributes ``protocol = "driven"`` and ``checked``)."""
+    return bool(points) and all(p.meta.get("protocol") == "driven" and "checked" in p.meta for p in points)
 
 
 def _runs(points) -> list[dict]:
