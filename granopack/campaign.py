@@ -20,7 +20,7 @@ from functools import partial
 from pathlib import Path
 from typing import Any, Callable
 
-from .engines import ENGINES, PROTOCOLS
+from .engines import DEFAULT_TIMEOUT_S, ENGINES, PROTOCOLS, engine_command, resolve
 from .parameters import MAX_SEED, GrowthParameters
 from . import _checks
 from .errors import InputError
@@ -41,10 +41,17 @@ def engine_fields(protocol: str) -> tuple[str, ...]:
     return tuple(f for f in PROTOCOLS[protocol].parameters.field_names() if f != "seed")
 
 
-def _required_fields(protocol: str) -> tuple[str, ...]:
-    """The fields a campaign must give (those without a default)."""
-    return tuple(f.name for f in dataclasses.fields(PROTOCOLS[protocol].parameters)
-                 if f.default is dataclasses.MISSING)
+def _required_fields(protocol: str) -> list[tuple[str, ...]]:
+    """What a campaign must give, as alternatives: each field without a default, and one field
+    of each required ``one_of`` group (growth: ``[("n",), ("phi", "phi_local")]``)."""
+    out: list[tuple[str, ...]] = []
+    for f in dataclasses.fields(PROTOCOLS[protocol].parameters):
+        group = f.metadata["one_of"]
+        if group and f.metadata["required_by_run"] and group not in out:
+            out.append(group)
+        elif not group and f.default is dataclasses.MISSING:
+            out.append((f.name,))
+    return out
 
 
 @dataclasses.dataclass(frozen=True)
@@ -93,6 +100,7 @@ class Campaign:
     analysis: dict
     model: dict
     executor: dict
+    engine_command: tuple[str, ...] | None = None
     protocol: str = "ls"
 
     @property
@@ -107,7 +115,7 @@ class Campaign:
                 for replica in range(self.replicas):
                     base = {**self.engine_params, **swept}
                     seed = derive_seed(self.seed, self.engine, base, replica)
-                    params = PROTOCOLS[self.protocol].parameters(**base, seed=seed)
+                    params = resolve(PROTOCOLS[self.protocol].parameters(**base, seed=seed), self.engine)
                     key = point_key(self.engine, params, self.analysis, self.model)
                     out.append(Point(len(out), key, self.engine, params, replica, swept))
         return out
@@ -221,7 +229,11 @@ ENGINE_KEYS = (
         "the paper's bumper-driven air table (docs/driven.md; its [engine] keys are the fields of DrivenParameters)",
         partial(_checks.choice, choices=PROTOCOLS), "ls"),
     Key("timeout", "wall-time limit of one engine run, in seconds: past it the engine is killed and the point "
-        "recorded as failed", partial(_checks.number, lo=1.0, hi=7 * 24 * 3600.0), 3600.0),
+        "recorded as failed", partial(_checks.number, lo=1.0, hi=7 * 24 * 3600.0), DEFAULT_TIMEOUT_S),
+    Key("command", "the words that start the engine instead of its binary (\"mpirun -np 4 lmp_mpi\", \"srun lmp\"); "
+        "the engine's arguments follow; split into words, never given to a shell (docs/engines.md)",
+        engine_command, None, type="str", range="words of letters, digits and _ - . / = : , + @ %, at most 32",
+        default_text="the engine's binary on PATH"),
     Key("template_dir", "engine templates searched before granopack's (docs/engines.md)", _path_text, None,
         type="str", range="an existing folder, relative to the campaign file", default_text="granopack's templates"),
 )
@@ -278,11 +290,18 @@ def schema() -> list[KeyDoc]:
     rows = [_row("campaign", k) for k in CAMPAIGN_KEYS] + [_row("engine", k) for k in ENGINE_KEYS]
     for f in dataclasses.fields(GrowthParameters):
         if f.name in ENGINE_FIELDS:
-            default = "required (here or in every sweep)" if f.default is dataclasses.MISSING else _toml(f.default)
+            if f.metadata["one_of"]:
+                default = f"exactly one of {', '.join(f.metadata['one_of'])} (here or in every sweep)"
+            elif f.default is dataclasses.MISSING:
+                default = "required (here or in every sweep)"
+            elif f.metadata["choices"] and f.default is None:  # the engine's default (damping)
+                default = f.metadata["default_text"]
+            else:
+                default = _toml(f.default)
             rows.append(KeyDoc("engine", f.name, *_describe(f.metadata["check"]), default, f.metadata["help"]))
     rows.append(KeyDoc("sweep", "<engine key>", "list", f"1 to {MAX_POINTS} values, each valid as that [engine] key",
                        "none", "the values to sweep of any engine parameter above (not name, timeout, template_dir, "
-                       "seed); the points are the product of the lists times replicas, several [[sweep]] tables "
+                       "command, seed); the points are the product of the lists times replicas, several [[sweep]] tables "
                        "give the union of their products; a key is set in [engine] or in a sweep, not both"))
     rows += [_row("analysis", k) for k in ANALYSIS_KEYS] + [_row("model", k) for k in MODEL_KEYS]
     rows += [_row("executor", k) for k in EXECUTOR_KEYS]
@@ -411,7 +430,8 @@ def _campaign(path: Path, doc: dict, *, check_output: bool = True) -> Campaign:
     fields = engine_fields(protocol)
     _keys(eng, "engine", {k.name for k in ENGINE_KEYS} | set(fields), required={"name"})
     fixed = _read({k.name: eng[k.name] for k in ENGINE_KEYS if k.name in eng}, "engine", ENGINE_KEYS)
-    engine, timeout = _checks.choice(fixed["name"], "engine.name", PROTOCOLS[protocol].engines()), fixed["timeout"]
+    engine, timeout, command = fixed["name"], fixed["timeout"], fixed["command"]
+    _checks.choice(engine, "engine.name", PROTOCOLS[protocol].engines())
     template_dir = None
     if fixed["template_dir"] is not None:
         template_dir = path.resolve().parent / fixed["template_dir"]
@@ -435,16 +455,16 @@ def _campaign(path: Path, doc: dict, *, check_output: bool = True) -> Campaign:
             if k in eng:
                 raise InputError(f"{k} is set in both [engine] and [{where}]; give it in one place")
         required = _required_fields(protocol)
-        if any(f not in eng and f not in table for f in required):
-            raise InputError(" and ".join(f"engine.{f}" for f in required) + " (or "
-                             + " / ".join(f"{where}.{f}" for f in required) + ") are required")
+        if not all(any(f in eng or f in table for f in alternatives) for alternatives in required):
+            raise InputError(" and ".join(" or ".join(f"engine.{f}" for f in alt) for alt in required) + " (or "
+                             + " / ".join(f"{where}.{f}" for alt in required for f in alt) + ") are required")
         firsts = {kk: vv[0] for kk, vv in table.items()}
-        check = PROTOCOLS[protocol].parameters
-        _engine_params(check, {**engine_params, **firsts},
+        kind = PROTOCOLS[protocol].parameters
+        _engine_params(kind, engine, {**engine_params, **firsts},
                        lambda field: f"{where}.{field}[0]" if field in table else f"engine.{field}")
         for k, values in table.items():  # every value must make valid parameters on its own
             for i, value in enumerate(values):
-                _engine_params(check, {**engine_params, **firsts, k: value}, lambda field: f"{where}.{k}[{i}]")
+                _engine_params(kind, engine, {**engine_params, **firsts, k: value}, lambda field: f"{where}.{k}[{i}]")
         sweep.append(table)
     total = replicas * sum(math.prod(len(v) for v in t.values()) for t in sweep)
     if total > MAX_POINTS:
@@ -467,14 +487,14 @@ def _campaign(path: Path, doc: dict, *, check_output: bool = True) -> Campaign:
         batch = BatchSettings.from_table(table, base_dir=path.resolve().parent)
         executor = {"kind": kind, "jobs": batch.jobs, "batch": batch}
     return Campaign(path, name, seed, replicas, output, engine, engine_params, timeout, template_dir, sweep,
-                    analysis, model, executor, protocol)
+                    analysis, model, executor, command, protocol)
 
 
-def _engine_params(kind: type, params: dict, where: Callable[[str], str]):
-    """`kind` (the protocol's parameters) from `params`, or its InputError prefixed with
-    where(field), the field the error names (`InputError.field`)."""
+def _engine_params(kind: type, engine: str, params: dict, where: Callable[[str], str]):
+    """`kind` (the protocol's parameters) from `params`, resolved for `engine`, or its
+    InputError prefixed with where(field), the field the error names (`InputError.field`)."""
     try:
-        return kind(**params, seed=1)
+        return resolve(kind(**params, seed=1), engine)
     except InputError as exc:
         raise exc.at(where(exc.field)) from None
 

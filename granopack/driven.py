@@ -136,7 +136,8 @@ class DrivenParameters:
     """
 
     boundary: str = _param("boundary condition: cp (piston under a load) or cv (fixed wall)",
-                           partial(choice, choices=BOUNDARIES), example="cp", required_by_run=True)
+                           partial(choice, choices=BOUNDARIES), example="cp", required_by_run=True,
+                           choices=BOUNDARIES)
     n: int = _param("number of disks, 2 ... 2000", partial(integer, lo=2, hi=2000), example=186,
                     required_by_run=True)
     pressure: float | None = _param("cp: scaled pressure P~ = m/m_S of the hanging weight, in (0, 100]",
@@ -261,6 +262,12 @@ class DrivenParameters:
     def disk_area(self) -> float:
         """Σ π r² of the disks, m²."""
         return math.pi * sum(k * r * r for k, r in zip(self.counts, self.radii))
+
+    @property
+    def target(self) -> tuple[str, float]:
+        """What the run aims at, as growth's ``(kind, value)``: a driven run aims at no area
+        fraction (its Φ comes out of the load or of n): ``("none", nan)``."""
+        return ("none", math.nan)
 
     @property
     def load(self) -> float:

@@ -179,7 +179,7 @@ def _run_claimed(campaign: Campaign, point: Point, folder: Path, ranks: int) -> 
     log_tail = ""
     try:
         result = runners.run(point.engine, point.params, folder, np=ranks, timeout=campaign.timeout,
-                             template_dir=campaign.template_dir)
+                             template_dir=campaign.template_dir, command=campaign.engine_command)
         pooled = result.stats(region(campaign.analysis))
         if pooled.phi.size == 0 and "region" in campaign.analysis:
             raise InputError(f"no cell lies wholly inside analysis.region {campaign.analysis['region']} "
@@ -193,9 +193,10 @@ def _run_claimed(campaign: Campaign, point: Point, folder: Path, ranks: int) -> 
         )
         meta = {
             "key": point.key, "index": point.index, "replica": point.replica, "engine": point.engine,
-            "protocol": campaign.protocol, "seed": point.params.seed, "mu": point.params.mu,
-            # growth aims at a Φ; a driven run has none (its Φ comes out, in "checked")
-            "phi_target": float(getattr(point.params, "phi", math.nan)),
+            # phi_target: the growth's target value, of the kind `target` names (phi or phi_local;
+            # a driven run aims at none: "none", NaN)
+            "protocol": campaign.protocol, "seed": point.params.seed, "target": point.params.target[0],
+            "phi_target": point.params.target[1], "mu": point.params.mu,
             "parameters": point.params.to_dict(), "swept": point.swept,
             "phi_global": result.phi, "max_overlap_rs": result.max_overlap_rs,
             "engine_wall_s": result.wall_s, "wall_s": time.perf_counter() - start,

@@ -100,8 +100,11 @@ def test_documented_defaults_are_what_a_loaded_campaign_has(tmp_path):
     assert rows("campaign")["replicas"].default == shown(c.replicas) == "1"
     assert rows("engine")["timeout"].default == shown(c.timeout)
     assert rows("engine")["protocol"].default == shown(c.protocol) == '"ls"'
+    assert rows("engine")["command"].default == "the engine's binary on PATH" and c.engine_command is None
+    # the damping is the engine's own default, resolved into the point
+    assert f"{p.damping} for {c.engine}" in rows("engine")["damping"].default
     for key, r in rows("engine").items():
-        if key not in {k.name for k in ENGINE_KEYS} | {"n", "phi"}:
+        if key not in {k.name for k in ENGINE_KEYS} | {"n", "phi", "phi_local", "damping"}:
             assert r.default == shown(getattr(p, key)), key
     assert c.analysis == {"phi_bins": 60, "gap_bins": 60}  # region unset: absent
     for key, value in c.analysis.items():

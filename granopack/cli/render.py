@@ -20,7 +20,7 @@ from ._common import number, numbers
 
 
 def _parser_of(annotation) -> typing.Callable[[str], object]:
-    """The argparse `type=` of a field's annotation (int, float, tuple of floats, optional)."""
+    """The argparse `type=` of a field's annotation (int, float, tuple of floats, str, optional)."""
     if isinstance(annotation, types.UnionType):  # int | None
         (annotation,) = [a for a in typing.get_args(annotation) if a is not type(None)]
     kind = typing.get_origin(annotation) or annotation
@@ -65,20 +65,31 @@ def add_parameter_arguments(p: argparse.ArgumentParser, *, required: bool) -> No
     p.add_argument("--engine", choices=engines, default=None,
                    help="the engine: " + "; ".join(f"{name} ({', '.join(runs)})" for name, runs in engines.items())
                    + "; required unless the protocol has one engine")
+    groups: dict = {}
     for name, declared in _fields().items():
         protocol, f, hint = declared[0]
         meta = f.metadata
+        where = p
+        if meta["one_of"]:  # at most one of the group on the command line; which one is needed, parameters_from
+            if meta["one_of"] not in groups:
+                groups[meta["one_of"]] = p.add_mutually_exclusive_group()
+            where = groups[meta["one_of"]]
         defaults = []
         for other, g, _ in declared:
-            if not (required and g.metadata["required_by_run"]):
-                default = g.metadata["example"] if g.default is MISSING else g.default
-                defaults.append((other.name, g.metadata["default_text"] or _shown(default)))
-        shown = "".join(f" (default {text})" if k == 0 else f" [{proto}: {text}]"
-                        for k, (proto, text) in enumerate(defaults))
+            needed = required and g.metadata["required_by_run"]
+            default = g.metadata["example"] if g.default is MISSING or g.metadata["one_of"] else g.default
+            text = g.metadata["default_text"] or _shown(default)
+            if g.metadata["one_of"]:
+                others = " or ".join("--" + n.replace("_", "-") for n in g.metadata["one_of"] if n != g.name)
+                defaults.append((other.name, f"exactly one of this and {others}" if needed else
+                                 f"default {text} unless {others} is given" if default is not None else f"or {others}"))
+            elif not needed:
+                defaults.append((other.name, f"default {text}"))
+        shown = "".join(f" ({text})" if k == 0 else f" [{proto}: {text}]" for k, (proto, text) in enumerate(defaults))
         only = "" if len(declared) == len(PROTOCOLS) else f" [{', '.join(d[0].name for d in declared)} only]"
         # None on the command line means "the protocol's default" (see parameters_from)
-        p.add_argument("--" + name.replace("_", "-"), dest=name, type=_parser_of(hint), default=None,
-                       metavar=meta["metavar"], help=meta["help"] + shown + only)
+        where.add_argument("--" + name.replace("_", "-"), dest=name, type=_parser_of(hint), default=None,
+                           choices=meta["choices"], metavar=meta["metavar"], help=meta["help"] + shown + only)
     p.add_argument("--template-dir", metavar="DIR", default=None,
                    help="a folder of your own templates (" + ", ".join(
                        sorted({e.template for r in PROTOCOLS.values() for e in r.engines().values()}))
@@ -102,14 +113,21 @@ def parameters_from(args: argparse.Namespace):
     missing = ["--engine"] if args.engine is None else []
     if args.required_by_run:
         missing += ["--" + name.replace("_", "-") for name, f in own.items()
-                    if f.metadata["required_by_run"] and getattr(args, name) is None]
+                    if f.metadata["required_by_run"] and not f.metadata["one_of"] and getattr(args, name) is None]
     if missing:
         args.parser.error("the following arguments are required: " + ", ".join(missing))
+    groups = {f.metadata["one_of"] for f in own.values() if f.metadata["one_of"]}
+    for group in sorted(groups):
+        if all(getattr(args, name) is None for name in group):
+            if args.required_by_run and own[group[0]].metadata["required_by_run"]:
+                args.parser.error("one of the arguments " + " ".join("--" + n.replace("_", "-") for n in group)
+                                  + " is required")
+            setattr(args, group[0], own[group[0]].metadata["example"])  # render's acceptance run
     if args.engine not in engines:
         args.parser.error(f"--engine {args.engine!r} is not a valid option for --protocol {protocol.name}. "
                           f"Please choose one of {', '.join(engines)}")
     values = {name: f.metadata["example"] if getattr(args, name) is None and f.default is MISSING
-              else getattr(args, name) for name, f in own.items()}
+              and not f.metadata["one_of"] else getattr(args, name) for name, f in own.items()}
     return protocol.parameters.from_options(**values)
 
 
