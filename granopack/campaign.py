@@ -20,8 +20,8 @@ from functools import partial
 from pathlib import Path
 from typing import Any, Callable
 
-from .engines import DEFAULT_TIMEOUT_S, ENGINES, engine_command, resolve
-from .parameters import KEY_NEUTRAL, MAX_SEED, TARGETS, GrowthParameters
+from .engines import DEFAULT_TIMEOUT_S, ENGINES, PROTOCOLS, engine_command, resolve
+from .parameters import KEY_NEUTRAL, MAX_SEED, GrowthParameters
 from . import _checks
 from .errors import InputError
 from .families import GAP_UNITS, check_specs, default_families, measured_families, parse_spec
@@ -31,8 +31,27 @@ from .stats import Region, parse_region
 
 NAME = re.compile(r"[A-Za-z0-9_-]{1,64}")
 MAX_POINTS = 10_000
-#: Engine parameters a campaign may set; the seed is derived per point, never given.
+#: Engine parameters a campaign may set (growth; another protocol: its parameters' fields); the
+#: seed is derived per point, never given.
 ENGINE_FIELDS = tuple(f for f in GrowthParameters.field_names() if f != "seed")
+
+
+def engine_fields(protocol: str) -> tuple[str, ...]:
+    """The ``[engine]``/``[sweep]`` keys of `protocol`'s parameters (the seed aside)."""
+    return tuple(f for f in PROTOCOLS[protocol].parameters.field_names() if f != "seed")
+
+
+def _required_fields(protocol: str) -> list[tuple[str, ...]]:
+    """What a campaign must give, as alternatives: each field without a default, and one field
+    of each required ``one_of`` group (growth: ``[("n",), ("phi", "phi_local")]``)."""
+    out: list[tuple[str, ...]] = []
+    for f in dataclasses.fields(PROTOCOLS[protocol].parameters):
+        group = f.metadata["one_of"]
+        if group and f.metadata["required_by_run"] and group not in out:
+            out.append(group)
+        elif not group and f.default is dataclasses.MISSING:
+            out.append((f.name,))
+    return out
 
 
 @dataclasses.dataclass(frozen=True)
@@ -48,8 +67,8 @@ class Point:
         model settings. A stored result with this key is this point's result.
     engine : str
         ``"lammps"`` or ``"yade"``.
-    params : GrowthParameters
-        Everything the engine run needs.
+    params : GrowthParameters or DrivenParameters
+        Everything the engine run needs (of the campaign's ``engine.protocol``).
     replica : int
         Replica number, 0 ... replicas − 1.
     swept : dict
@@ -59,7 +78,7 @@ class Point:
     index: int
     key: str
     engine: str
-    params: GrowthParameters
+    params: Any
     replica: int
     swept: dict
 
@@ -82,6 +101,7 @@ class Campaign:
     model: dict
     executor: dict
     engine_command: tuple[str, ...] | None = None
+    protocol: str = "ls"
 
     @property
     def points(self) -> list[Point]:
@@ -95,7 +115,7 @@ class Campaign:
                 for replica in range(self.replicas):
                     base = {**self.engine_params, **swept}
                     seed = derive_seed(self.seed, self.engine, base, replica)
-                    params = resolve(GrowthParameters(**base, seed=seed), self.engine)
+                    params = resolve(PROTOCOLS[self.protocol].parameters(**base, seed=seed), self.engine)
                     key = point_key(self.engine, params, self.analysis, self.model)
                     out.append(Point(len(out), key, self.engine, params, replica, swept))
         return out
@@ -203,7 +223,11 @@ CAMPAIGN_KEYS = (
     Key("description", "free text for people; not used", partial(_checks.string), None, default_text="none"),
 )
 ENGINE_KEYS = (
-    Key("name", "the engine that grows the packings (docs/engines.md)", partial(_checks.choice, choices=ENGINES)),
+    Key("name", "the engine that makes the packings (docs/engines.md; driven: lammps)",
+        partial(_checks.choice, choices=ENGINES)),
+    Key("protocol", "how the packings are made: ls, Lubachevsky-Stillinger growth (docs/engines.md), or driven, "
+        "the paper's bumper-driven air table (docs/driven.md; its [engine] keys are the fields of DrivenParameters)",
+        partial(_checks.choice, choices=PROTOCOLS), "ls"),
     Key("timeout", "wall-time limit of one engine run, in seconds: past it the engine is killed and the point "
         "recorded as failed", partial(_checks.number, lo=1.0, hi=7 * 24 * 3600.0), DEFAULT_TIMEOUT_S),
     Key("command", "the words that start the engine instead of its binary (\"mpirun -np 4 lmp_mpi\", \"srun lmp\"); "
@@ -353,7 +377,7 @@ def derive_seed(campaign_seed: int, engine: str, params: dict, replica: int) -> 
     return int(hashlib.sha256(text.encode()).hexdigest(), 16) % MAX_SEED + 1
 
 
-def point_key(engine: str, params: GrowthParameters, analysis: dict, model: dict) -> str:
+def point_key(engine: str, params, analysis: dict, model: dict) -> str:
     """16 hex digits identifying everything that determines a point's stored result (a field of
     `parameters.KEY_NEUTRAL` at the value earlier runs had is left out: their keys stay)."""
     growth = {k: v for k, v in params.to_dict().items() if k not in KEY_NEUTRAL or v != KEY_NEUTRAL[k]}
@@ -404,15 +428,18 @@ def _campaign(path: Path, doc: dict, *, check_output: bool = True) -> Campaign:
     output = output if output.is_absolute() else (path.resolve().parent / output)
 
     eng = _table(doc, "engine")
-    _keys(eng, "engine", {k.name for k in ENGINE_KEYS} | set(ENGINE_FIELDS), required={"name"})
+    protocol = _checks.choice(eng.get("protocol", "ls"), "engine.protocol", PROTOCOLS)
+    fields = engine_fields(protocol)
+    _keys(eng, "engine", {k.name for k in ENGINE_KEYS} | set(fields), required={"name"})
     fixed = _read({k.name: eng[k.name] for k in ENGINE_KEYS if k.name in eng}, "engine", ENGINE_KEYS)
     engine, timeout, command = fixed["name"], fixed["timeout"], fixed["command"]
+    _checks.choice(engine, "engine.name", PROTOCOLS[protocol].engines())
     template_dir = None
     if fixed["template_dir"] is not None:
         template_dir = path.resolve().parent / fixed["template_dir"]
         if not template_dir.is_dir():
             raise InputError(f"engine.template_dir: {template_dir} is not a folder")
-    engine_params = {k: v for k, v in eng.items() if k in ENGINE_FIELDS}
+    engine_params = {k: v for k, v in eng.items() if k in fields}
 
     raw = doc.get("sweep", [{}])
     tables = raw if isinstance(raw, list) else [raw]
@@ -421,7 +448,7 @@ def _campaign(path: Path, doc: dict, *, check_output: bool = True) -> Campaign:
     sweep = []
     for number, table in enumerate(tables):
         where = "sweep" if not isinstance(raw, list) else f"sweep[{number}]"
-        _keys(table, where, set(ENGINE_FIELDS))
+        _keys(table, where, set(fields))
         for k, values in table.items():
             if not isinstance(values, list) or not values:
                 raise InputError(f"{where}.{k} must be a non-empty list of values, got {values!r}")
@@ -429,15 +456,17 @@ def _campaign(path: Path, doc: dict, *, check_output: bool = True) -> Campaign:
                 raise InputError(f"{where}.{k} has {len(values)} values; at most {MAX_POINTS}")
             if k in eng:
                 raise InputError(f"{k} is set in both [engine] and [{where}]; give it in one place")
-        if "n" not in eng and "n" not in table or not any(t in eng or t in table for t in TARGETS):
-            raise InputError(f"engine.n and engine.phi or engine.phi_local (or {where}.n / {where}.phi / "
-                             f"{where}.phi_local) are required")
+        required = _required_fields(protocol)
+        if not all(any(f in eng or f in table for f in alternatives) for alternatives in required):
+            raise InputError(" and ".join(" or ".join(f"engine.{f}" for f in alt) for alt in required) + " (or "
+                             + " / ".join(f"{where}.{f}" for alt in required for f in alt) + ") are required")
         firsts = {kk: vv[0] for kk, vv in table.items()}
-        _engine_params(engine, {**engine_params, **firsts},
+        kind = PROTOCOLS[protocol].parameters
+        _engine_params(kind, engine, {**engine_params, **firsts},
                        lambda field: f"{where}.{field}[0]" if field in table else f"engine.{field}")
         for k, values in table.items():  # every value must make valid parameters on its own
             for i, value in enumerate(values):
-                _engine_params(engine, {**engine_params, **firsts, k: value}, lambda field: f"{where}.{k}[{i}]")
+                _engine_params(kind, engine, {**engine_params, **firsts, k: value}, lambda field: f"{where}.{k}[{i}]")
         sweep.append(table)
     total = replicas * sum(math.prod(len(v) for v in t.values()) for t in sweep)
     if total > MAX_POINTS:
@@ -460,14 +489,14 @@ def _campaign(path: Path, doc: dict, *, check_output: bool = True) -> Campaign:
         batch = BatchSettings.from_table(table, base_dir=path.resolve().parent)
         executor = {"kind": kind, "jobs": batch.jobs, "batch": batch}
     return Campaign(path, name, seed, replicas, output, engine, engine_params, timeout, template_dir, sweep,
-                    analysis, model, executor, command)
+                    analysis, model, executor, command, protocol)
 
 
-def _engine_params(engine: str, params: dict, where: Callable[[str], str]) -> GrowthParameters:
-    """GrowthParameters from `params`, resolved for `engine`, or its InputError prefixed with
-    where(field), the field the error names (`InputError.field`)."""
+def _engine_params(kind: type, engine: str, params: dict, where: Callable[[str], str]):
+    """`kind` (the protocol's parameters) from `params`, resolved for `engine`, or its
+    InputError prefixed with where(field), the field the error names (`InputError.field`)."""
     try:
-        return resolve(GrowthParameters(**params, seed=1), engine)
+        return resolve(kind(**params, seed=1), engine)
     except InputError as exc:
         raise exc.at(where(exc.field)) from None
 

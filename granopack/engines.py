@@ -19,6 +19,13 @@ check) is read by ``runners`` only. ``granopack.cli.render``/``run``, ``granopac
 To add an engine: write its template under ``templates/<name>/`` and :func:`register` an
 :class:`Engine` at the bottom of this module (``docs/architecture.md``).
 
+Protocols (:data:`PROTOCOLS`): what a run does. ``ls`` (Lubachevsky–Stillinger growth, the
+default, run by every engine of :data:`ENGINES`) and ``driven`` (the paper's air table,
+``granopack.driven``, run by a LAMMPS record with its own template). A protocol is one
+:class:`Protocol` record: its parameters class, the numbers its templates share, its engine
+records, its analysis region and which runner check its output gets. :func:`render` and the
+runner find the protocol from the type of the parameters (:func:`protocol_of`).
+
 Nothing the user types reaches a template as text: the parameters are numbers only, and the
 rendering context is checked again to hold only numbers before any template sees it.
 """
@@ -34,7 +41,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Mapping
 
-from . import _checks, _templating
+from . import _checks, _templating, driven
 from ._checks import Alphabet
 from ._registry import Registry
 from .errors import InputError
@@ -47,11 +54,16 @@ __all__ = [
     "DEFAULT_TIMEOUT_S",
     "ENGINES",
     "MAX_SEED",
+    "PROTOCOLS",
     "Engine",
     "GrowthParameters",
+    "Protocol",
     "engine_command",
     "lookup",
+    "protocol_of",
+    "record_for",
     "register",
+    "register_protocol",
     "render",
     "render_context",
     "resolve",
@@ -160,16 +172,18 @@ def lookup(name) -> Engine:
     return ENGINES.lookup(name)
 
 
-def resolve(params: GrowthParameters, engine_name: str) -> GrowthParameters:
-    """`params` with the engine's defaults filled in (``damping``), or an :class:`InputError`
-    for what the engine does not offer.
+def resolve(params, engine_name: str):
+    """`params` with the engine's defaults filled in (growth: ``damping``), or an
+    :class:`InputError` for what the engine does not offer (:attr:`Protocol.resolve`).
 
     Every run renders and records resolved parameters, so ``parameters.json`` and a campaign
     point's key name the damping that ran.
     """
+    return protocol_of(params).resolve(params, engine_name)
+
+
+def _resolve_growth(params: GrowthParameters, engine_name: str) -> GrowthParameters:
     record = lookup(engine_name)
-    if not isinstance(params, GrowthParameters):
-        raise InputError(f"params must be a GrowthParameters, got {type(params).__name__}", key="params")
     if params.damping is None:
         return dataclasses.replace(params, damping=record.dampings[0])  # checked again (eta < 1 if local)
     if params.damping not in record.dampings:
@@ -233,33 +247,41 @@ def _check_leaves(value, where: str = "context") -> None:
     raise TypeError(f"{where} must hold numbers only, got {type(value).__name__} {value!r}")
 
 
-def render_context(params: GrowthParameters, engine_name: str) -> dict:
-    """Everything a template sees: the parameters, the derived numbers, the engine's own.
+def render_context(params, engine_name: str) -> dict:
+    """Everything a template sees: the protocol's numbers, then the engine record's own.
 
     Parameters
     ----------
-    params : GrowthParameters
+    params : GrowthParameters or another protocol's parameters (:data:`PROTOCOLS`)
     engine_name : str
-        A name in :data:`ENGINES`.
+        A name in the protocol's engines (for Lubachevsky–Stillinger growth: :data:`ENGINES`).
 
     Returns
     -------
     dict
-        Shared by every engine: ``p`` (the numeric parameters, resolved by :func:`resolve`;
-        ``p.phi`` or ``p.phi_local`` is None), ``local_damping`` (True for Cundall's damping),
-        ``species``, ``counts``, ``box_length``, ``box_phi``, ``r_small``, ``r_large``, ``skin``,
-        ``seeds`` (one per species), ``diameters``, and what a ``phi_local`` target uses:
-        ``phi_local_tolerance``, ``phi_local_corrections``, ``phi_local_stride``, ``phi_local_coarse`` (the first
-        relaxation's overlap limit, r_S) and ``cell_margin`` (how far beyond
-        the box the periodic images must reach for every disk's whole Laguerre cell); then the
-        record's :attr:`Engine.context` (for LAMMPS ``masses``, ``density``, ``kn``, ``drag``;
-        for YADE ``masses``, ``density``, ``young``, ``poisson``,
-        ``friction_angle``, ``cell_height``, ``drag_nu``). Numbers and booleans only.
+        For growth, shared by every engine: ``p`` (the numeric parameters, resolved by
+        :func:`resolve`; ``p.phi`` or ``p.phi_local`` is None), ``local_damping`` (True for
+        Cundall's damping), ``species``, ``counts``, ``box_length``, ``box_phi``, ``r_small``,
+        ``r_large``, ``skin``, ``seeds`` (one per species), ``diameters``, and what a
+        ``phi_local`` target uses: ``phi_local_tolerance``, ``phi_local_corrections``,
+        ``phi_local_stride``, ``phi_local_coarse`` (the first relaxation's overlap limit, r_S) and
+        ``cell_margin`` (how far beyond the box the periodic images must reach for every disk's
+        whole Laguerre cell); then the record's :attr:`Engine.context` (for LAMMPS ``masses``,
+        ``density``, ``kn``, ``drag``; for YADE ``masses``, ``density``, ``young``, ``poisson``,
+        ``friction_angle``, ``cell_height``, ``drag_nu``). For another protocol, its
+        :attr:`Protocol.context`. Numbers and booleans only.
     """
-    record = lookup(engine_name)
+    record = record_for(params, engine_name)
     params = resolve(params, engine_name)
+    ctx = protocol_of(params).context(params) | record.context(params)
+    _check_leaves(ctx)
+    return ctx
+
+
+def _growth_context(params: GrowthParameters) -> dict:
+    """The numbers every growth template shares (see :func:`render_context`)."""
     rs = params.r_small
-    ctx = {
+    return {
         "p": {k: v for k, v in params.to_dict().items() if k != "damping"},
         "local_damping": params.damping == "local",
         "box_phi": params.box_phi,
@@ -279,9 +301,6 @@ def render_context(params: GrowthParameters, engine_name: str) -> dict:
         "seeds": tuple(params.seed + 1 + k for k in range(len(params.radii))),
         "diameters": tuple(2.0 * r for r in params.radii),
     }
-    ctx |= record.context(params)
-    _check_leaves(ctx)
-    return ctx
 
 
 def render(params: GrowthParameters, engine_name: str, *, template_dir=None) -> str:
@@ -289,9 +308,9 @@ def render(params: GrowthParameters, engine_name: str, *, template_dir=None) -> 
 
     Parameters
     ----------
-    params : GrowthParameters
+    params : GrowthParameters or another protocol's parameters
     engine_name : str
-        A name in :data:`ENGINES`.
+        A name in the protocol's engines.
     template_dir : path-like, optional
         A folder of the user's templates searched before granopack's; granopack's stay
         reachable as ``granopack/<name>`` (:func:`granopack._templating.environment`).
@@ -310,7 +329,7 @@ def render(params: GrowthParameters, engine_name: str, *, template_dir=None) -> 
         which template and line.
     """
     ctx = render_context(params, engine_name)
-    return _templating.render(_templating.environment(template_dir), ENGINES[engine_name].template, ctx)
+    return _templating.render(_templating.environment(template_dir), record_for(params, engine_name).template, ctx)
 
 
 # --------------------------------------------------------------------------------------------
@@ -425,4 +444,121 @@ YADE = register(Engine(
     environment=_yade_environment,
     scratch_name=".yade-home",
     serial_reason="YADE runs one thread only (its multi-thread runs are not reproducible)",
+))
+
+
+# --------------------------------------------------------------------------------------------
+# The protocols: what a run does (its parameters, its templates' numbers, the engines that run it)
+
+
+@dataclass(frozen=True)
+class Protocol:
+    """One protocol: how a packing is made, and by which engines.
+
+    Attributes
+    ----------
+    name : str
+        The one spelling (``--protocol``, the campaign file's ``engine.protocol``).
+    description : str
+        One line for ``--help``.
+    parameters : type
+        The frozen dataclass of its validated parameters (``GrowthParameters``,
+        ``DrivenParameters``): fields declared with ``parameters._param``.
+    context : callable
+        ``context(params) -> dict``: the numbers every engine's template of the protocol sees.
+    engines : callable
+        ``engines() -> {name: Engine}``: the records that run it (read when asked, so that an
+        engine registered later joins growth).
+    region : str or None
+        The analysis region of a run (``stats.parse_region`` text), None for every particle.
+    check : str
+        What the runner checks of the output (``runners.base.VERIFIERS``): ``"packing"`` (one
+        relaxed frame, its overlaps below the tolerance) or ``"frames"`` (the frames and the
+        wall file of a driven run).
+    folder : callable
+        ``folder(params, engine) -> str``: the default run folder's name under ``results/``.
+    resolve : callable
+        ``resolve(params, engine) -> params``: the engine's defaults filled in (growth: the
+        damping); the parameters themselves by default.
+    summary : callable
+        ``summary(params) -> dict``: what ``granopack run --json`` adds of the run's own
+        parameters (growth: its targets and damping; driven: its boundary, load and frames).
+    rows : callable
+        ``rows(params) -> [(label, text)]``: the same for ``granopack run``'s table.
+    parameters_key : str
+        Under which key ``packing.h5``'s parameters hold the run's parameters.
+    """
+
+    name: str
+    description: str
+    parameters: type
+    context: Callable[[object], dict]
+    engines: Callable[[], Mapping[str, Engine]]
+    folder: Callable[[object, str], str]
+    resolve: Callable[[object, str], object] = lambda params, engine: params
+    summary: Callable[[object], dict] = lambda params: {}
+    rows: Callable[[object], list] = lambda params: []
+    region: str | None = None
+    check: str = "packing"
+    parameters_key: str = "growth"
+
+
+#: Every protocol, by name. Read it, add to it with :func:`register_protocol` only.
+PROTOCOLS: Registry[Protocol] = Registry("protocol")
+
+
+def register_protocol(record: Protocol) -> Protocol:
+    """Add `record` to :data:`PROTOCOLS` (a name may be declared once)."""
+    return PROTOCOLS.add(record.name, record)
+
+
+def protocol_of(params) -> Protocol:
+    """The protocol whose parameters `params` are (InputError for anything else)."""
+    for record in PROTOCOLS.values():
+        if type(params) is record.parameters:
+            return record
+    kinds = ", ".join(r.parameters.__name__ for r in PROTOCOLS.values())
+    raise InputError(f"params must be one of {kinds}, got {type(params).__name__}", key="params")
+
+
+def record_for(params, engine_name) -> Engine:
+    """The engine record that runs `params`' protocol under the name `engine_name`."""
+    protocol = protocol_of(params)
+    engines = protocol.engines()
+    return engines[_checks.choice(engine_name, "engine", tuple(engines))]
+
+
+register_protocol(Protocol(
+    name="ls",
+    description="Lubachevsky-Stillinger growth in a periodic box (the default)",
+    parameters=GrowthParameters,
+    context=_growth_context,
+    engines=lambda: ENGINES,
+    folder=lambda p, engine: (f"{engine}-n{p.n}-{p.target[0].replace('_', '')}{p.target[1]:g}-mu{p.mu:g}"
+                              f"-seed{p.seed}"),
+    resolve=_resolve_growth,
+    summary=lambda p: {"phi_target": p.phi, "phi_local_target": p.phi_local, "damping": p.damping, "eta": p.eta},
+    rows=lambda p: [("target", f"{p.target[0]} = {p.target[1]:g}"), ("damping", f"{p.damping}, eta = {p.eta:g}")],
+))
+
+
+#: The paper's experiment in silico: ``templates/lammps/in.driven.j2`` through the LAMMPS
+#: record (same binary, command, failure lines, environment), ``granopack.driven`` for the rest.
+_LAMMPS_DRIVEN = dataclasses.replace(LAMMPS, template="lammps/in.driven.j2", input_name="in.driven",
+                                     context=lambda p: {})
+register_protocol(Protocol(
+    name="driven",
+    description="the paper's driven air table: bumper walls and a piston (cp) or a fixed wall (cv)",
+    parameters=driven.DrivenParameters,
+    context=driven.context,
+    engines=lambda: {"lammps": _LAMMPS_DRIVEN},
+    folder=lambda p, engine: (f"{engine}-driven-{p.boundary}-n{p.n}" + (f"-p{p.pressure:g}" if p.pressure else "")
+                              + f"-mu{p.mu:g}-seed{p.seed}"),
+    summary=lambda p: {"boundary": p.boundary, "pressure": p.pressure, "frames": p.frames,
+                       "frame_interval": p.frame_interval},
+    rows=lambda p: [("boundary", p.boundary + ("" if p.pressure is None else f", P~ = {p.pressure:g}")),
+                    ("frames", f"{p.frames}, every {p.frame_interval:g} s")],
+    region="centres=0.2",
+    check="frames",
+    parameters_key="driven",
 ))

@@ -192,13 +192,16 @@ def _run_claimed(campaign: Campaign, point: Point, folder: Path, ranks: int) -> 
         )
         meta = {
             "key": point.key, "index": point.index, "replica": point.replica, "engine": point.engine,
-            # phi_target: the growth's target value, of the kind `target` names (phi or phi_local)
-            "seed": point.params.seed, "target": point.params.target[0], "phi_target": point.params.target[1],
-            "mu": point.params.mu,
+            # phi_target: the growth's target value, of the kind `target` names (phi or phi_local;
+            # a driven run aims at none: "none", NaN)
+            "protocol": campaign.protocol, "seed": point.params.seed, "target": point.params.target[0],
+            "phi_target": point.params.target[1], "mu": point.params.mu,
             "parameters": point.params.to_dict(), "swept": point.swept,
             "phi_global": result.phi, "max_overlap_rs": result.max_overlap_rs,
             "engine_wall_s": result.wall_s, "wall_s": time.perf_counter() - start,
         }
+        if result.checked is not None:
+            meta["checked"] = result.checked.summary()
         write_point(folder / RESULT_NAME, pooled, meta=meta, models=models,
                     parameters={"campaign": campaign.name, "analysis": campaign.analysis, "model": model})
         return Outcome(point.index, point.key, "done", wall_s=time.perf_counter() - start)

@@ -29,7 +29,8 @@ from granopack._files import atomic_text
 from granopack._process import die_with_parent
 from granopack.contacts import area_fraction, max_overlap
 from granopack.engines import (
-    DEFAULT_TIMEOUT_S, ENGINES, Engine, GrowthParameters, engine_command, lookup, render, resolve,
+    DEFAULT_TIMEOUT_S, ENGINES, PROTOCOLS, Engine, GrowthParameters, engine_command, protocol_of, record_for, render,
+    resolve,
 )
 from granopack.errors import InputError
 
@@ -56,6 +57,8 @@ TRAJECTORY_NAME = "traj.dump"
 PARAMETERS_NAME = "parameters.json"
 #: The analysis that `granopack run` writes after the run (a failed rerun must not leave the old one).
 ANALYSIS_NAME = "packing.h5"
+#: The per-tick wall file of a driven run (``granopack.driven_frames``).
+WALLS_NAME = "walls.dat"
 
 #: The most MPI ranks of a run, and the longest wall-clock timeout (s).
 MAX_RANKS = 256
@@ -134,10 +137,16 @@ class RunResult:
         ``done``, each a dict of numbers): its word, not a check.
     phi : float or None
         Global area fraction Σ π r² / box area from the radii and box in ``final.dump``
-        (None if the run was not verified).
+        (a driven run: the mean over its frames of Σ π r² / region area); None if the run was
+        not verified.
     max_overlap_rs : float or None
         Largest overlap in ``final.dump`` by granopack's periodic KD-tree check, in units of
-        r_S (None if the run was not verified).
+        r_S (a driven run: over all frames, walls included); None if the run was not verified.
+    checked : object or None
+        A driven run's :class:`granopack.driven_frames.DrivenCheck` (frames, escapes, force
+        balance, wall displacement); None otherwise.
+    protocol : str
+        The name of the run's protocol in ``granopack.engines.PROTOCOLS`` (``ls``, ``driven``).
     """
 
     engine: str
@@ -152,6 +161,17 @@ class RunResult:
     report: dict = field(default_factory=dict)
     phi: float | None = None
     max_overlap_rs: float | None = None
+    checked: object = None
+    protocol: str = "ls"
+
+    def packings(self):
+        """The frames to analyse: the final packing (growth), or every frame of a driven run,
+        each in the region of its walls (``granopack.driven_frames.frames``)."""
+        if PROTOCOLS[self.protocol].check == "frames":
+            from granopack.driven_frames import frames
+
+            return list(frames(self.run_dir, self.params))
+        return [self.packing()]
 
     def packing(self):
         """The final configuration read back from ``final.dump`` (a granopack.io.Packing)."""
@@ -165,15 +185,20 @@ class RunResult:
         return packing
 
     def stats(self, region=None):
-        """The measured local statistics of the final configuration (a granopack.stats.PooledStats),
-        of the cells inside `region` (a granopack.stats.Region; None: every cell).
+        """The measured local statistics of the run's frames, pooled (a granopack.stats.PooledStats),
+        of the particles inside `region` (a granopack.stats.Region); None: the protocol's own
+        analysis region (growth: every cell; a driven run: the disks whose centres lie in the
+        central 20 % of the region).
 
-        Never refused as implausible (``allow_overlaps``): the runner has checked the grown
-        packing itself (its largest overlap against the tolerance).
+        Never refused as implausible (``allow_overlaps``): the runner has checked the packing
+        itself (its largest overlap against the tolerance).
         """
-        from granopack.stats import measure, pool
+        from granopack.stats import measure, parse_region, pool
 
-        return pool([measure(self.packing(), region=region, allow_overlaps=True)])
+        text = PROTOCOLS[self.protocol].region
+        if region is None and text is not None:
+            region = parse_region(text)
+        return pool([measure(p, region=region, allow_overlaps=True) for p in self.packings()])
 
 
 def find_binary(name: str, engine: str, package: str | None = None) -> str:
@@ -196,7 +221,7 @@ def find_binary(name: str, engine: str, package: str | None = None) -> str:
     return path
 
 
-def prepare_run_dir(run_dir, engine: str, params: GrowthParameters, *, template_dir=None) -> tuple[Path, Path]:
+def prepare_run_dir(run_dir, engine: str, params, *, template_dir=None) -> tuple[Path, Path]:
     """Create the run folder, clear the outputs of an earlier run, write the input.
 
     Parameters
@@ -206,7 +231,7 @@ def prepare_run_dir(run_dir, engine: str, params: GrowthParameters, *, template_
         granopack writes there are replaced, anything else is left alone.
     engine : str
         A name in :data:`granopack.engines.ENGINES`.
-    params : GrowthParameters
+    params : GrowthParameters or another protocol's parameters
         Resolved for `engine` before it is written to ``parameters.json``.
     template_dir : path-like, optional
         The user's template folder, searched first.
@@ -218,6 +243,7 @@ def prepare_run_dir(run_dir, engine: str, params: GrowthParameters, *, template_
     input_path : pathlib.Path
         The rendered input inside it.
     """
+    protocol = protocol_of(params)
     params = resolve(params, engine)
     text = render(params, engine, template_dir=template_dir)  # before touching the disk
     folder = Path(os.fspath(run_dir)).absolute()
@@ -226,14 +252,15 @@ def prepare_run_dir(run_dir, engine: str, params: GrowthParameters, *, template_
     folder.mkdir(parents=True, exist_ok=True)
     # the outputs of any engine: a folder reused with another engine keeps no stale log either
     logs = {name for record in ENGINES.values() for name in (record.output_name, record.log_name)}
-    for name in (DUMP_NAME, TRAJECTORY_NAME, PARAMETERS_NAME, ANALYSIS_NAME, *sorted(logs)):
+    for name in (DUMP_NAME, TRAJECTORY_NAME, PARAMETERS_NAME, ANALYSIS_NAME, WALLS_NAME, *sorted(logs)):
         stale = folder / name
         if stale.is_symlink() or stale.is_file():
             stale.unlink()
-    input_path = folder / ENGINES[engine].input_name
+    input_path = folder / record_for(params, engine).input_name
     # atomic (a full disk leaves no half-written input) and never through a link to elsewhere
     atomic_text(input_path, text)
-    parameters = json.dumps({"engine": engine, **params.to_dict()}, indent=1, sort_keys=True) + "\n"
+    parameters = json.dumps({"engine": engine, "protocol": protocol.name, **params.to_dict()}, indent=1,
+                            sort_keys=True) + "\n"
     atomic_text(folder / PARAMETERS_NAME, parameters)
     return folder, input_path
 
@@ -391,6 +418,41 @@ def verify_packing(result: RunResult) -> RunResult:
     return dataclasses.replace(result, phi=phi, max_overlap_rs=overlap_rs)
 
 
+def verify_frames(result: RunResult) -> RunResult:
+    """granopack's own check of a driven run (``granopack.driven_frames.check``): its frames
+    and wall file read back, escapes and overlaps counted, the wall's force and position.
+
+    Raises
+    ------
+    EngineFailedError
+        When a disk left the region, a frame is missing, or the largest overlap exceeds
+        ``driven_frames.MAX_OVERLAP_RS`` r_S (contacts too soft for the driving).
+    """
+    from granopack.driven_frames import MAX_OVERLAP_RS, check
+
+    common = dict(engine=result.engine, run_dir=result.run_dir, log_path=result.log_path, returncode=result.returncode)
+    try:
+        checked = check(result.run_dir, result.params)
+    except InputError as exc:
+        raise EngineFailedError(f"{result.engine}: {exc}", **common) from None
+    expected = result.params.frames
+    if checked.n_frames != expected:
+        raise EngineFailedError(f"{DUMP_NAME} holds {checked.n_frames} frames, expected {expected}", **common)
+    if checked.escaped:
+        raise EngineFailedError(f"{checked.escaped} disks left the region (granopack's own check of {DUMP_NAME})",
+                                **common)
+    if checked.max_overlap_rs > MAX_OVERLAP_RS:
+        raise EngineFailedError(
+            f"largest overlap {checked.max_overlap_rs:.3g} r_S in {DUMP_NAME} exceeds {MAX_OVERLAP_RS:g} r_S: the "
+            "contacts are too soft for the driving (raise stiffness, lower the bumper speed)", **common)
+    return dataclasses.replace(result, phi=checked.phi_global_mean, max_overlap_rs=checked.max_overlap_rs,
+                               checked=checked)
+
+
+#: The checks of a protocol's output (``Protocol.check``), by name.
+VERIFIERS = {"packing": verify_packing, "frames": verify_frames}
+
+
 def run(engine: str, params: GrowthParameters, run_dir, *, np: int = 1, timeout: float = DEFAULT_TIMEOUT_S,
         template_dir=None, verify: bool = True, command=None, **binaries: str) -> RunResult:
     """Render `engine`'s input into `run_dir`, run it there, check what it wrote.
@@ -399,10 +461,11 @@ def run(engine: str, params: GrowthParameters, run_dir, *, np: int = 1, timeout:
     ----------
     engine : str
         A name in :data:`granopack.engines.ENGINES`.
-    params : GrowthParameters
+    params : GrowthParameters or another protocol's parameters (``DrivenParameters``)
     run_dir : path-like
         The run folder, created if missing; the only place written (the input, the engine's
-        output and log, ``final.dump``, ``parameters.json``, ``traj.dump`` if asked for).
+        output and log, ``final.dump``, ``parameters.json``, ``traj.dump`` if asked for, a
+        driven run's ``walls.dat``).
     np : int
         MPI ranks, 1 ... 256 (default 1, the reproducible choice); more only for an engine
         whose record ``supports_mpi``.
@@ -413,7 +476,7 @@ def run(engine: str, params: GrowthParameters, run_dir, *, np: int = 1, timeout:
         The user's template folder, searched before granopack's.
     verify : bool
         Read ``final.dump`` back and check Φ and the largest overlap with granopack's own
-        KD-tree (default True).
+        KD-tree (default True); the protocol's check (``Protocol.check``, :data:`VERIFIERS`).
     command : str or sequence of str, optional
         The words that start the engine, instead of the record's launcher (``"mpirun -np 4
         lmp_mpi"``, ``"srun lmp"``, ``["env", "yade"]``): checked by
@@ -434,7 +497,7 @@ def run(engine: str, params: GrowthParameters, run_dir, *, np: int = 1, timeout:
     EngineNotFoundError, EngineTimeoutError, EngineFailedError, RelaxationError
         Subclasses of ``EngineError``, whose message ends with the tail of the log.
     """
-    record = lookup(engine)
+    record = record_for(params, engine)
     np = _checks.integer(np, "np", 1, MAX_RANKS)
     if np != 1 and not record.supports_mpi:
         raise InputError(f"np = {np!r}: {record.serial_reason}", key="np")
@@ -457,9 +520,10 @@ def run(engine: str, params: GrowthParameters, run_dir, *, np: int = 1, timeout:
     text = output.read_text(encoding="utf-8", errors="replace")
     report = check_outcome(engine=record.name, params=params, run_dir=folder, log_path=output, rc=rc, text=text,
                            error_lines=record.failure.findall(text))
+    protocol = protocol_of(params)
     result = RunResult(record.name, params, folder, input_path, folder / record.log_name, folder / DUMP_NAME,
-                       tuple(command), rc, wall, report)
-    return verify_packing(result) if verify else result
+                       tuple(command), rc, wall, report, protocol=protocol.name)
+    return VERIFIERS[protocol.check](result) if verify else result
 
 
 def _launcher(record: Engine, np: int, command, binaries: dict) -> list[str]:

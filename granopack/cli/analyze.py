@@ -72,9 +72,10 @@ def add_parser(sub) -> None:
                    help="write a LAMMPS dump for OVITO: every analysed frame, its particles' id type x y z radius, the "
                    "input dump's other numeric columns, and phi, cell_area, n_neighbours, psi6 (|psi6_i|; nan where a "
                    "particle was not counted); OUT.dump.gz is gzip-compressed (docs/hdf5.md)")
-    p.add_argument("--region", metavar="inner=FRACTION", type=_typed(parse_region),
-                   help="count only particles whose whole cell lies in the central FRACTION of the box area "
-                   "(the paper keeps inner=0.2 of its bounded packings; default: every particle)")
+    p.add_argument("--region", metavar="inner=FRACTION|centres=FRACTION", type=_typed(parse_region),
+                   help="count only particles whose whole cell (inner=) or whose centre (centres=) lies in the "
+                   "central FRACTION of the box area (the paper keeps the disks of its inner 20%%, centres=0.2; "
+                   "default: every particle)")
     p.add_argument("--allow-overlaps", action="store_true",
                    help="analyse a packing whose global area fraction exceeds 1 or with more than 10%% of its "
                    "cells empty (refused by default: usually radii typed as diameters or the wrong radius column)")

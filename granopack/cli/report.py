@@ -47,6 +47,9 @@ def run(args: argparse.Namespace) -> int:
         for mu, fit in summary["by_mu"].items():
             print(f"  mu = {mu} alone ({fit['points']} points): phi(sigma^2 = 0) = "
                   f"{fit['intercept']:.4f} +- {fit['intercept_err']:.4f}")
+    for verdict in ("collapse_mu", "collapse_boundary"):  # a driven campaign: do the groups collapse?
+        if verdict in summary:
+            print(summary[verdict][1])
     for proto in summary["protocols"]:
         part = summary["paper"][proto]
         for st in part["statements"]:
