@@ -38,6 +38,8 @@ def test_monodisperse_gap_closed_form_with_options(capsys, unit, given):
     assert out["phi_mean"] == pytest.approx(math.pi * r * r / (n * (r + s / 2) ** 2 * math.tan(math.pi / n)), rel=1e-13)
     assert out["redistribute"] == "exact" and out["construction"] == "radical"
     assert out["s_mean"] == s and out["s_mean_rs"] == s / r and out["r_small"] == r
+    # the spec as the user gave it, and the law in the radii's unit (not a Python repr as "gaps")
+    assert out["gaps"] == f"delta:{given}" and out["gap_law"] == f"Delta({s!r})"
     assert out["gap_unit"] == unit and out["length_unit"] == "(unit of --radii)"
 
 

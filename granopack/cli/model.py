@@ -144,7 +144,7 @@ def _single(args, radii, weights, common) -> int:
         radii, weights = spec.measured.radii, spec.measured.weights
     res = simulate(gaps, radii, weights, **common)
     st = res.summary()
-    out = {**st, "gaps": repr(gaps), "gap_unit": args.gap_unit, "length_unit": unit,
+    out = {**st, "gaps": args.gaps, "gap_law": repr(gaps), "gap_unit": args.gap_unit, "length_unit": unit,
            "redistribute": res.redistribute, "construction": res.construction, "radii": res.radii.tolist(),
            "weights": res.weights.tolist()}
     if plots:
