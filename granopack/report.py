@@ -208,7 +208,12 @@ def protocol_of(point) -> str:
 def _describe(point) -> str:
     """The setting of a point as a person names it: target Φ, friction and replica (not the seed)."""
     m = point.meta
-    return f"Φ = {float(m['phi_target']):g}, μ = {float(m['mu']):g}, replica {int(m['replica'])}"
+    return f"{_target_symbol(m)} = {float(m['phi_target']):g}, μ = {float(m['mu']):g}, replica {int(m['replica'])}"
+
+
+def _target_symbol(meta) -> str:
+    """φ̄ for a point grown to a mean local fraction (``target`` phi_local), else Φ."""
+    return "φ̄" if str(meta.get("target", "phi")) == "phi_local" else "Φ"
 
 
 def _family_label(family: str) -> str:
@@ -290,7 +295,7 @@ def fig4_section(points, folder, *, phi_bins: int = 50, gap_bins: int = 50,
                      "low_tail": float(np.mean(model_phi < low))}
     s, parts = _pooled_gaps_rs(chosen)
     head = chosen[0].meta
-    where = (f"Φ = {float(head['phi_target']):g}, μ = {float(head['mu']):g}, {len(chosen)} packing(s), "
+    where = (f"{_target_symbol(head)} = {float(head['phi_target']):g}, μ = {float(head['mu']):g}, {len(chosen)} packing(s), "
              f"{phi.size} cells: φ̄ = {phi.mean():.4f}")
     folder = Path(folder)
     fig_phi = plot_pdf(phi, {_family_label(f): np.concatenate([p.models[f]["phi"] for p in chosen if f in p.models])
