@@ -9,6 +9,7 @@ grouped by a key (``granopack fit --group-by``).
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import asdict, dataclass
 from typing import Sequence
 
@@ -141,8 +142,10 @@ def fit_summaries(records: Sequence, group_by: str | None = None) -> dict:
     -------
     dict
         ``intercept``, ``intercept_err``, ``slope``, ``slope_err``, ``offset``, ``offset_err``,
-        ``points`` (the pooled fit), ``dim`` (2 or 3: the records', all one), ``runs`` (per
-        record ``source``, ``phi_mean``, ``phi_var`` and ``group``), and with `group_by` ``group_by`` and ``groups``: group value -> the same
+        ``points`` (the pooled fit, over distinct points), ``dim`` (2 or 3: the records', all one),
+        ``runs`` (per record ``source``, ``phi_mean``, ``phi_var``, ``group`` and ``duplicate_of``:
+        the source of an earlier record with bit for bit the same φ̄ and σ², which is left out of
+        the fits with a warning, else None), ``duplicates`` (how many were left out), and with `group_by` ``group_by`` and ``groups``: group value -> the same
         fit fields (None where a group has fewer than two distinct φ̄).
 
     Raises
@@ -162,21 +165,43 @@ def fit_summaries(records: Sequence, group_by: str | None = None) -> dict:
             raise InputError(f"{r.source} has no finite phi_mean and phi_var (phi_mean {phi!r}, phi_var {var!r}); "
                              "nothing was counted in it")
         runs.append({"source": r.source, "phi_mean": float(phi), "phi_var": float(var),
-                     "group": None if group_by is None else group_value(r, group_by)})
-    x = np.array([r["phi_mean"] for r in runs])
-    y = np.array([r["phi_var"] for r in runs])
-    if len(runs) < 2 or np.ptp(x) == 0:
-        raise InputError(f"a line needs at least two points with different phi_mean; got {len(runs)} point"
-                         f"{'s' if len(runs) != 1 else ''}" + (" with the same phi_mean" if len(runs) > 1 else ""))
-    out = {**fit_variance_line(x, y).to_dict(), "dim": dims.pop(), "runs": runs}
+                     "group": None if group_by is None else group_value(r, group_by), "duplicate_of": None})
+    _mark_duplicates(runs)
+    fitted = [r for r in runs if r["duplicate_of"] is None]
+    x = np.array([r["phi_mean"] for r in fitted])
+    y = np.array([r["phi_var"] for r in fitted])
+    if len(fitted) < 2 or np.ptp(x) == 0:
+        raise InputError(f"a line needs at least two points with different phi_mean; got {len(fitted)} distinct point"
+                         f"{'s' if len(fitted) != 1 else ''}" + (" with the same phi_mean" if len(fitted) > 1 else ""))
+    out = {**fit_variance_line(x, y).to_dict(), "dim": dims.pop(), "runs": runs,
+           "duplicates": len(runs) - len(fitted)}
     if group_by is not None:
         out["group_by"] = group_by
         out["groups"] = {}
-        for value in sorted({r["group"] for r in runs}, key=_natural):
-            sel = [r for r in runs if r["group"] == value]
+        for value in sorted({r["group"] for r in fitted}, key=_natural):
+            sel = [r for r in fitted if r["group"] == value]
             out["groups"][value] = _line(np.array([r["phi_mean"] for r in sel]),
                                          np.array([r["phi_var"] for r in sel]))
     return out
+
+
+def _mark_duplicates(runs: list[dict]) -> None:
+    """Set ``duplicate_of`` of each run whose (φ̄, σ²) is bit for bit an earlier run's (the same
+    file given twice, or the same packing analysed into two files), with one warning each.
+
+    Such a point is not an independent measurement: fitted twice it would pull the line through
+    itself and shrink the residuals, so that three points of which two coincide give a line
+    through two points with a meaningless error of ~1e-12. It is left out of the fit (and kept in
+    ``runs`` with the source it repeats)."""
+    first: dict[tuple[float, float], str] = {}
+    for run in runs:
+        key = (run["phi_mean"], run["phi_var"])
+        if key in first:
+            run["duplicate_of"] = first[key]
+            warnings.warn(f"{run['source']} has the phi_mean and sigma^2 of {first[key]} to the last bit (the same "
+                          "packing twice?): fitted once, as one point", stacklevel=3)
+        else:
+            first[key] = run["source"]
 
 
 def _natural(text: str):

@@ -19,7 +19,8 @@ def add_parser(sub) -> None:
         "pooled), per point file (runs/<key>/result.h5) and per finished point of a campaign.h5. Fits "
         "sigma^2 = slope phi_mean + offset by least squares and prints the intercept phi(sigma^2 = 0) with its "
         "standard error (propagated from the fit's covariance; none with two points), over all points and, "
-        "with --group-by, per group.",
+        "with --group-by, per group. A point whose phi_mean and sigma^2 repeat an earlier one's to the last bit (the "
+        "same packing given twice) is fitted once, with a warning line.",
     )
     p.add_argument("inputs", nargs="+", metavar="RESULTS.h5", help="analysis, point or campaign files")
     p.add_argument("--group-by", metavar="KEY",
