@@ -74,7 +74,9 @@ def test_run_yade_table(tmp_path, capsys):
         pytest.skip("Debian's yade is not installed")
     argv = ["run", "--engine", "yade", "--n", "200", "--phi", "0.742", "--mu", "0.5", "--seed", "1",
             "--growth-steps", "3000", "-o", str(tmp_path)]
+    before = set(Path("/tmp").glob("yade-*"))  # YADE's own temporary folder, whatever TMPDIR says
     assert main(argv) == 0
+    assert set(Path("/tmp").glob("yade-*")) <= before  # the script removes it at exit
     out = capsys.readouterr().out
     assert out.splitlines()[0].split() == ["engine", "yade"]
     assert "largest overlap / r_S" in out and "phi_var" in out

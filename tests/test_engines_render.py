@@ -82,7 +82,7 @@ def test_yade_script_is_python_that_imports_only_the_standard_library_and_yade(t
             modules |= {a.name.split(".")[0] for a in node.names}
         elif isinstance(node, ast.ImportFrom):
             modules.add(node.module.split(".")[0])
-    assert modules == {"math", "random", "sys", "yade"} | extra
+    assert modules == {"atexit", "math", "os", "random", "shutil", "sys", "yade"} | extra
     assert "granopack" not in "".join(line.split("#")[0] for line in text.splitlines() if "import" in line)
 
 
@@ -154,7 +154,7 @@ def test_user_folder_can_replace_the_shared_base(tmp_path):
         '{% extends "granopack/base_engine.j2" %}{% block header %}# site header\n{% endblock %}'
     )
     text = render(GrowthParameters(n=1000, phi=0.742), "yade", template_dir=tmp_path)
-    assert text.startswith("# site header\n\nimport math\n")
+    assert text.startswith("# site header\n\nimport atexit\nimport math\n")
 
 
 def test_template_folder_must_exist(tmp_path):

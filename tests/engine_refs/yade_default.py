@@ -12,8 +12,11 @@
 #   overlap tolerance        0.001 r_S = 0.029, checked every 100 steps, at most 100000 steps
 #   seed                     0
 
+import atexit
 import math
+import os
 import random
+import shutil
 import sys
 
 from yade import O, utils
@@ -23,6 +26,10 @@ from yade.wrapper import (
     InteractionLoop, Ip2_FrictMat_FrictMat_FrictPhys, Law2_ScGeom_FrictPhys_CundallStrack,
     LinearDragEngine, NewtonIntegrator, PyRunner,
 )
+
+# YADE 2023.02a makes /tmp/yade-XXXXXX (whatever TMPDIR says) and leaves it behind: remove it
+# at any exit of this script, a failing one included.
+atexit.register(shutil.rmtree, os.path.dirname(O.tmpFilename()), True)
 
 # --- setup: units with m_S = 1 and k_n(S, S) = 1, so that tau = 1 --------------------------
 COUNTS = (3333, 6667)
