@@ -28,7 +28,7 @@ from .families import (GAP_FAMILIES, Empirical, default_families, needs_species,
                        sweep_families)
 from .granocentric import (DIMENSIONS, PHI_BINS, PHI_TOP, ModelResult, Sweep, dim_key, moments, phi_edges, simulate,
                            size_distribution, sweep)
-from .stats import radius_distribution
+from .stats import Run, radius_distribution
 
 __all__ = ["FRACTION", "Comparison", "compare", "compare_runs", "family_style", "model_name", "plot_neighbours",
            "plot_pdf", "plot_variance_plane", "predict_families", "same_dimension", "sweep_range"]
@@ -193,10 +193,12 @@ def predict_families(gaps, r_small: float, radii=None, weights=None, *, specs=No
 
 def compare_runs(pooled, source: str, *, specs=None, unit: str = "rs", load=None, radii=None, weights=None,
                  samples: int = 10_000, seed: int | None = 0, negative: str = "error", plot_dir=None,
-                 plot_format: str = _figures.FORMATS[0], dim: int = 2, **options) -> dict:
+                 plot_format: str = _figures.FORMATS[0], dim: int = 2, pooled_runs: bool = False,
+                 **options) -> dict:
     """Every run of an analysis against the model's families (``granopack compare``).
 
-    A run is the consecutive frames of one source file. For each, the model is run with the
+    A run is the consecutive frames of one source file (with `pooled_runs`, every frame of the
+    file, as one run: :func:`_as_one_run`). For each, the model is run with the
     gap laws of `specs` built from the run's gaps (:func:`predict_families`) and with the
     run's measured P(r) (its distinct radii, weighted by how often each occurs), unless
     `radii` is given.
@@ -227,6 +229,10 @@ def compare_runs(pooled, source: str, *, specs=None, unit: str = "rs", load=None
     dim : {2, 3}
         The model's dimension; every run (the dimension of its frames' box) and every file of
         `specs` must have it, else InputError.
+    pooled_runs : bool
+        Compare every frame of the analysis as one run (a per-timestep series, one file per
+        timestep, is otherwise one run per file, and a model per frame); its ``source`` is the
+        first file and the count of files.
 
     Returns
     -------
@@ -247,8 +253,8 @@ def compare_runs(pooled, source: str, *, specs=None, unit: str = "rs", load=None
     labels = {p.text: p.label for p in parsed}
     runs, per_family = [], {}
     measured_points = {k: [] for k in ("phi_mean", "phi_var", "n_mean", "phi_mean_se", "phi_var_se", "n_mean_se")}
-    for r, run in enumerate(pooled.runs()):
-        src, n_frames, r_small = pooled.frames[run.frames[0]].source.file, len(run.frames), run.r_small
+    for r, run in enumerate([_as_one_run(pooled)] if pooled_runs else pooled.runs()):
+        src, n_frames, r_small = _run_source(pooled, run), len(run.frames), run.r_small
         (k0, k1), (p0, p1) = run.particles, run.pairs
         where = f"{source}: run {r} ({src})"
         same_dimension(pooled.frames[run.frames[0]].box.dim, dim, where)
@@ -315,6 +321,18 @@ def compare_runs(pooled, source: str, *, specs=None, unit: str = "rs", load=None
                             dim=dim),
         ]
     return out
+
+
+def _as_one_run(pooled) -> Run:
+    """Every frame of `pooled` as one :class:`~granopack.stats.Run` (r_S the smallest radius of all)."""
+    frames = tuple(range(len(pooled.frames)))
+    return Run(frames, (0, pooled.n_particles), (0, pooled.n_pairs), min(f.r_small for f in pooled.frames))
+
+
+def _run_source(pooled, run: Run) -> str:
+    """The file of a run's frames: its one file, or the first of its files and their count."""
+    files = list(dict.fromkeys(pooled.frames[k].source.file for k in run.frames))
+    return files[0] if len(files) == 1 else f"{files[0]} and {len(files) - 1} more files"
 
 
 # ------------------------------------------------------------------------------ plots

@@ -188,3 +188,21 @@ def test_empirical_from_an_analysed_packing():
         assert np.allclose(res.phi, mono_phi(1.0, 0.3)[1], rtol=1e-12)
     with pytest.raises(Exception, match=r"needs an object with gaps and r_small"):
         Empirical.from_stats(object())
+
+
+def test_compare_pooled_takes_every_frame_of_every_file_as_one_run(capsys, random_file):
+    gaps, radii = file_gaps(random_file)
+    with h5py.File(random_file, "r") as h5:
+        phi = np.concatenate([h5["runs"][r]["particles"]["phi"][()] for r in sorted(h5["runs"])])
+    assert main(["compare", str(random_file), "--pooled", "--negative-gaps", "clip", "--samples", "2000",
+                 "--gaps", "exponential", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    (run,) = out["runs"]
+    m = run["measured"]
+    assert run["n_frames"] == 3 and run["source"].endswith("rand0.dump and 1 more files")
+    assert m["n_particles"] == phi.size and m["n_gaps"] == gaps.size
+    assert m["phi_mean"] == pytest.approx(phi.mean(), rel=1e-14) and m["phi_var"] == pytest.approx(phi.var(), rel=1e-12)
+    assert m["s_mean"] == pytest.approx(np.clip(gaps, 0, None).mean(), rel=1e-12)
+    assert m["r_small"] == radii.min()
+    values, counts = np.unique(radii, return_counts=True)
+    assert run["weights"] == pytest.approx((counts[::-1] / counts.sum()).tolist())

@@ -302,6 +302,9 @@ def _add_compare(sub) -> None:
                    help="relative number of each of --radii (default equal)")
     _model_options(p, samples="Monte Carlo cells per family and run (default 10000; at most 10^8: compare keeps every "
                    "sample for its KS and Wasserstein distances, 32 bytes each)", max_samples=COMPARE_MAX_SAMPLES)
+    p.add_argument("--pooled", action="store_true",
+                   help="compare every frame of the file as one run (a run is otherwise the frames of one input file: "
+                   "for a series of one file per timestep, one model per frame)")
     p.add_argument("--plot", metavar="DIR", help="write figures: P(phi) overlay per run (compare_run<k>_pdf.png), "
                    "sigma^2(phi) and n(phi) planes (compare_variance.png, compare_neighbours.png)")
     add_plot_format_flag(p)
@@ -320,7 +323,8 @@ def run_compare(args: argparse.Namespace) -> int:
                        load=read_gaps, radii=args.radii, weights=args.weights, samples=args.samples,
                        seed=args.seed, negative=args.negative_gaps, redistribute=args.redistribute,
                        construction=args.construction, jobs=args.jobs, plot_dir=args.plot,
-                       plot_format=args.plot_format, dim=model_dimension(args.dim, pooled, args.results))
+                       plot_format=args.plot_format, dim=model_dimension(args.dim, pooled, args.results),
+                       pooled_runs=args.pooled)
     for row in out["runs"]:
         _warn_negative_gaps(row["measured"]["negative_gaps"], row["measured"]["n_gaps"], args.negative_gaps,
                             row["source"])
