@@ -30,8 +30,9 @@ from .granocentric import (DIMENSIONS, PHI_BINS, PHI_TOP, ModelResult, Sweep, di
                            size_distribution, sweep)
 from .stats import Run, radius_distribution
 
-__all__ = ["FRACTION", "Comparison", "compare", "compare_runs", "family_style", "model_name", "plot_neighbours",
-           "plot_pdf", "plot_variance_plane", "predict_families", "same_dimension", "sweep_range"]
+__all__ = ["FRACTION", "PLANE_FIGURES", "Comparison", "compare", "compare_runs", "family_style", "figure_stems",
+           "model_name", "plot_neighbours", "plot_pdf", "plot_variance_plane", "predict_families", "run_figure",
+           "same_dimension", "sweep_range"]
 
 #: What φ is called in each dimension (axis labels).
 FRACTION = {2: "local area fraction", 3: "local volume fraction"}
@@ -294,7 +295,7 @@ def compare_runs(pooled, source: str, *, specs=None, unit: str = "rs", load=None
                      f"φ̄ = {measured['phi_mean']:.3f}, s̄ = {measured['s_mean_rs']:.3g} r_S, "
                      f"{measured['n_particles']} cells")
             row["plot"] = plot_pdf(phi, {labels[k]: v for k, v in models.items()},
-                                   os.path.join(plot_dir, _figures.file_name(f"compare_run{r:04d}_pdf", plot_format)),
+                                   os.path.join(plot_dir, _figures.file_name(run_figure(r), plot_format)),
                                    title=title, dim=dim)
         runs.append(row)
     out = {"file": source, "samples": samples, "length_unit": pooled.length_unit, "gap_unit": unit, **dim_key(dim),
@@ -309,18 +310,33 @@ def compare_runs(pooled, source: str, *, specs=None, unit: str = "rs", load=None
         points = {labels[k]: v for k, v in per_family.items()}
         m = measured_points
         out["plots"] = [row["plot"] for row in runs] + [
-            plot_variance_plane(os.path.join(plot_dir, _figures.file_name("compare_variance", plot_format)),
+            plot_variance_plane(os.path.join(plot_dir, _figures.file_name(PLANE_FIGURES[0], plot_format)),
                                 measured=(m["phi_mean"], m["phi_var"], m["phi_mean_se"], m["phi_var_se"]),
                                 curves=curves, points=points, title=f"σ²(φ̄) of {len(runs)} run(s) of "
                                 f"{os.path.basename(source)} and the {model_name(dim)}\n(as the paper's Fig. 5a)",
                                 dim=dim),
-            plot_neighbours(os.path.join(plot_dir, _figures.file_name("compare_neighbours", plot_format)),
+            plot_neighbours(os.path.join(plot_dir, _figures.file_name(PLANE_FIGURES[1], plot_format)),
                             measured=(m["phi_mean"], m["n_mean"], m["phi_mean_se"], m["n_mean_se"]),
                             curves=curves, points=points, title=f"n̄(φ̄) of {len(runs)} run(s) of "
                             f"{os.path.basename(source)} and the {model_name(dim)}\n(as the paper's Fig. 5b)",
                             dim=dim),
         ]
     return out
+
+
+#: The figures of :func:`compare_runs` beside the runs' own (:func:`run_figure`): the σ²(φ̄) and n̄(φ̄) planes.
+PLANE_FIGURES = ("compare_variance", "compare_neighbours")
+
+
+def run_figure(r: int) -> str:
+    """The file stem of run `r`'s P(φ) figure."""
+    return f"compare_run{r:04d}_pdf"
+
+
+def figure_stems(pooled, pooled_runs: bool = False) -> list[str]:
+    """The file stems of every figure :func:`compare_runs` writes for `pooled` (a ``PooledStats``)."""
+    runs = 1 if pooled_runs else len(pooled.runs())
+    return [run_figure(r) for r in range(runs)] + list(PLANE_FIGURES)
 
 
 def _as_one_run(pooled) -> Run:

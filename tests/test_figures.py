@@ -126,6 +126,13 @@ def test_compare_lists_every_figure_and_keeps_the_measured_curve_on_scale(tmp_pa
     assert [os.path.basename(p) for p in out["plots"]] == [
         "compare_run0000_pdf.svg", "compare_variance.svg", "compare_neighbours.svg"]
     written(tmp_path, out["plots"])
+    stamps = [os.stat(p).st_mtime_ns for p in out["plots"]]
+    again = granopack("compare", analysed[1], "--samples", 2000, "--plot", tmp_path, "--plot-format", "svg")
+    assert again.returncode == 2 and again.stdout == "" and again.stderr.count("\n") == 1
+    assert "compare_run0000_pdf.svg already exists; give --force" in again.stderr
+    assert [os.stat(p).st_mtime_ns for p in out["plots"]] == stamps  # nothing overwritten
+    forced = json_of("compare", analysed[1], "--samples", 2000, "--plot", tmp_path, "--plot-format", "svg", "--force")
+    assert forced["plots"] == out["plots"]
     pdf, variance, neighbours = (svg_text(p) for p in out["plots"])
     # the δ law's spikes are far above 1.5 × the measured peak: the axis stops there and says so
     assert "offscale:upto" in re.sub(r"\s", "", pdf)  # a mathtext legend: its characters in their own order
@@ -161,6 +168,10 @@ def test_fit_plot_format(tmp_path):
     out = json_of("fit", folder / "campaign.h5", "--plot", tmp_path / "f", "--plot-format", "pdf")
     assert out["plots"] == [out["figure"]] and out["figure"].endswith("fit.pdf")
     written(tmp_path / "f", out["plots"])
+    again = granopack("fit", folder / "campaign.h5", "--plot", tmp_path / "f", "--plot-format", "pdf")
+    assert again.returncode == 2 and "fit.pdf already exists; give --force" in again.stderr
+    assert json_of("fit", folder / "campaign.h5", "--plot", tmp_path / "f", "--plot-format", "pdf",
+                   "--force")["figure"] == out["figure"]
 
 
 @pytest.mark.parametrize("command", [("analyze", "x.dump"), ("model", "--gaps", "delta:0.3"), ("compare", "a.h5"),

@@ -28,6 +28,23 @@ def check_plot_folder(folder: str) -> None:
         raise InputError(f"--plot {folder}: cannot create the folder: {parent} is not a folder")
 
 
+def add_force_flag(parser: argparse.ArgumentParser) -> None:
+    """``--force``: overwrite figures of the same name in the ``--plot`` folder (refused otherwise)."""
+    parser.add_argument("--force", action="store_true", help="overwrite figures of the same name in the --plot folder")
+
+
+def plot_paths(args: argparse.Namespace, *stems: str) -> list[str]:
+    """The figures ``--plot DIR`` is about to write (``DIR/<stem>.<--plot-format>``), checked
+    before any work: the folder is usable, and an existing figure is refused unless ``--force``."""
+    from .._figures import file_name, refuse_existing
+
+    check_plot_folder(args.plot)
+    paths = [os.path.join(args.plot, file_name(stem, args.plot_format)) for stem in stems]
+    if not args.force:
+        refuse_existing(paths)
+    return paths
+
+
 def add_plot_format_flag(parser: argparse.ArgumentParser) -> None:
     """``--plot-format``: the file format of every figure the command writes (granopack._figures.FORMATS)."""
     from .._figures import FORMATS

@@ -2,11 +2,9 @@
 from __future__ import annotations
 
 import argparse
-import os
 
 from .._constants import PAPER_INTERCEPT
-from .._figures import file_name
-from ._common import add_json_flag, add_plot_format_flag, check_plot_folder, print_json, print_table
+from ._common import add_force_flag, add_json_flag, add_plot_format_flag, plot_paths, print_json, print_table
 
 FIGURE = "fit"
 
@@ -29,8 +27,9 @@ def add_parser(sub) -> None:
                    "'granopack analyze --label', region, ...)")
     p.add_argument("--plot", metavar="DIR",
                    help=f"write {FIGURE}.png (or .pdf, .svg: --plot-format; sigma^2 against phi_mean, points and "
-                   "lines) into DIR")
+                   "lines) into DIR; an existing file is refused unless --force")
     add_plot_format_flag(p)
+    add_force_flag(p)
     add_json_flag(p)
     p.set_defaults(run=run)
 
@@ -39,12 +38,11 @@ def run(args: argparse.Namespace) -> int:
     from ..fitting import fit_summaries, plot_fit
     from ..store import read_summaries
 
-    if args.plot is not None:
-        check_plot_folder(args.plot)
+    figures = plot_paths(args, FIGURE) if args.plot is not None else None
     records = [r for name in args.inputs for r in read_summaries(name)]
     result = fit_summaries(records, args.group_by)
     if args.plot is not None:
-        result["figure"] = plot_fit(result, os.path.join(args.plot, file_name(FIGURE, args.plot_format)),
+        result["figure"] = plot_fit(result, figures[0],
                                     title=f"σ²(φ̄) of {result['points']} packings from {len(args.inputs)} file(s), "
                                     "least-squares line")
         result["plots"] = [result["figure"]]

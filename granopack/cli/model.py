@@ -18,8 +18,8 @@ from ..errors import InputError
 from .._constants import PAPER_RADII, PAPER_UNIT  # PAPER_UNIT: printed with every length of the paper's P(r)
 from ..families import GAP_FAMILIES, GAP_UNITS, NEGATIVE_GAPS, default_families, from_spec, scale_of, sweep_families, usage
 from ..granocentric import CONSTRUCTIONS, DIMENSIONS, REDISTRIBUTIONS, simulate, size_distribution, sweep
-from .._figures import file_name, refuse_existing
-from ._common import add_json_flag, add_plot_format_flag, check_plot_folder, number, numbers, print_json, print_table
+from ._common import (add_force_flag, add_json_flag, add_plot_format_flag, number, numbers,
+                      plot_paths, print_json, print_table)
 
 GAPS_HELP = ("gap law P(s); its lengths in units of r_S, the smaller of the radii in use (delta:0.3 is a gap of "
              "0.3 r_S), or with --gap-unit length in the radii's unit; FILE.h5 is a `granopack analyze -o` file "
@@ -64,7 +64,7 @@ def add_parser(sub) -> None:
                    "sigma^2(phi) and n(phi) for --sweep (sweep_<family>_variance.png, sweep_<family>_neighbours.png); "
                    "an existing file is refused unless --force")
     add_plot_format_flag(p)
-    p.add_argument("--force", action="store_true", help="overwrite figures of the same name in the --plot folder")
+    add_force_flag(p)
     add_json_flag(p)
     p.set_defaults(run=run)
     _add_compare(sub)
@@ -109,15 +109,6 @@ def _length_unit(radii, measured) -> str:
     if measured is not None:
         return measured.length_unit or "(unknown unit)"
     return PAPER_UNIT if radii is None else "(unit of --radii)"
-
-
-def _plot_paths(args, *stems: str) -> list[str]:
-    """The figures `model --plot` is about to write, refused if one exists (unless --force)."""
-    check_plot_folder(args.plot)
-    paths = [os.path.join(args.plot, file_name(stem, args.plot_format)) for stem in stems]
-    if not args.force:
-        refuse_existing(paths)
-    return paths
 
 
 def spec_stem(spec) -> str:
@@ -168,7 +159,7 @@ def _single(args, radii, weights, common) -> int:
     negative = _negative_gaps(spec.measured, args.negative_gaps, spec.spec.file)
     gaps = spec.law
     stem = spec_stem(spec.spec) + ("_length" if args.gap_unit == "length" and spec.spec.numbers else "")
-    plots = _plot_paths(args, stem) if args.plot else None
+    plots = plot_paths(args, stem) if args.plot else None
     unit = _length_unit(radii, spec.measured)
     if radii is None and spec.measured is not None:  # the file's own P(r), as compare uses it
         radii, weights = spec.measured.radii, spec.measured.weights
@@ -249,7 +240,7 @@ def _sweep(args, radii, weights, common) -> int:
     scale = scale_of(args.gap_unit, min(PAPER_RADII) if radii is None else min(radii))
     unit = _length_unit(radii, None)
     s = np.linspace(args.s_from, args.s_to, args.steps) * scale
-    plots = _plot_paths(args, f"sweep_{args.sweep}_variance", f"sweep_{args.sweep}_neighbours") if args.plot else None
+    plots = plot_paths(args, f"sweep_{args.sweep}_variance", f"sweep_{args.sweep}_neighbours") if args.plot else None
     sw = sweep(args.sweep, s, radii, weights, **common)
     out = {**sw.to_dict(), "gap_unit": args.gap_unit, "length_unit": unit}
     if plots:
@@ -306,19 +297,21 @@ def _add_compare(sub) -> None:
                    help="compare every frame of the file as one run (a run is otherwise the frames of one input file: "
                    "for a series of one file per timestep, one model per frame)")
     p.add_argument("--plot", metavar="DIR", help="write figures: P(phi) overlay per run (compare_run<k>_pdf.png), "
-                   "sigma^2(phi) and n(phi) planes (compare_variance.png, compare_neighbours.png)")
+                   "sigma^2(phi) and n(phi) planes (compare_variance.png, compare_neighbours.png); an existing file is "
+                   "refused unless --force")
     add_plot_format_flag(p)
+    add_force_flag(p)
     add_json_flag(p)
     p.set_defaults(run=run_compare)
 
 
 def run_compare(args: argparse.Namespace) -> int:
-    from ..compare import compare_runs
+    from ..compare import compare_runs, figure_stems
     from ..store import read_analysis, read_gaps
 
-    if args.plot is not None:
-        check_plot_folder(args.plot)
     pooled = read_analysis(args.results).pooled
+    if args.plot is not None:
+        plot_paths(args, *figure_stems(pooled, args.pooled))
     out = compare_runs(pooled, args.results, specs=args.gaps, unit=args.gap_unit,
                        load=read_gaps, radii=args.radii, weights=args.weights, samples=args.samples,
                        seed=args.seed, negative=args.negative_gaps, redistribute=args.redistribute,
