@@ -63,31 +63,127 @@ inline const char* signed_start(const char* p, const char* end) {
 constexpr double POW10[] = {1e0,  1e1,  1e2,  1e3,  1e4,  1e5,  1e6,  1e7,  1e8,  1e9,  1e10, 1e11,
                             1e12, 1e13, 1e14, 1e15, 1e16, 1e17, 1e18, 1e19, 1e20, 1e21, 1e22};
 
+using u128 = unsigned __int128;
+
+// The same powers as exact integers (10^22 < 2**74).
+constexpr std::array<u128, 23> pow10_ints() {
+    std::array<u128, 23> t{};
+    t[0] = 1;
+    for (std::size_t k = 1; k < t.size(); ++k) t[k] = 10 * t[k - 1];
+    return t;
+}
+constexpr std::array<u128, 23> POW10_INT = pow10_ints();
+
 inline bool digit(const char* q, const char* end) { return q < end && static_cast<unsigned>(*q - '0') < 10; }
 
-// Clinger's fast path for the usual field (digits, an optional '.' and digits, an optional
-// exponent): when the digits make an integer w <= 2**53 and the decimal exponent q is within
-// [-22, 22], w and 10^|q| are exact in float64 and one IEEE multiplication or division rounds
-// w x 10^q correctly. Returns the field's end, or nullptr to leave the field to from_chars.
-inline const char* clinger(const char* s, const char* end, bool negative, double& v) {
-    std::uint64_t w = 0;
-    int digits = 0, q = 0;
-    const char* p = s;
+static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__, "the 8-byte steps read the bytes little-endian");
+
+constexpr std::uint64_t ZEROS = 0x3030303030303030;  // eight '0'
+
+// How many of the 8 bytes of v (read little-endian: the first byte lowest) are digits before the
+// first byte that is not one (0 to 8).
+inline int digit_run(std::uint64_t v) {
+    const std::uint64_t x = v ^ ZEROS;  // a digit's byte becomes 0 to 9
+    const std::uint64_t other = (((x & 0x7F7F7F7F7F7F7F7F) + 0x7676767676767676) | x) & 0x8080808080808080;
+    return other == 0 ? 8 : __builtin_ctzll(other) / 8;
+}
+
+// The number the 8 ASCII digits of v make (its first byte the most significant digit): pairs,
+// fours, then the eight, in three multiplications.
+inline std::uint64_t eight_value(std::uint64_t v) {
+    v -= ZEROS;
+    v = v * 10 + (v >> 8);
+    constexpr std::uint64_t mask = 0x000000FF000000FF, mul1 = 100 + (std::uint64_t{1000000} << 32),
+                            mul2 = 1 + (std::uint64_t{10000} << 32);
+    return (((v & mask) * mul1) + (((v >> 16) & mask) * mul2)) >> 32;
+}
+
+// The digits from p appended to w (w = 10^k w + the k digits, modulo 2**64), up to 8 at a time
+// while 8 bytes remain; n counts them. Returns the end of the digits.
+inline const char* digits_into(const char* p, const char* end, std::uint64_t& w, int& n) {
+    while (end - p >= 8) {
+        std::uint64_t v;
+        std::memcpy(&v, p, 8);
+        const int r = digit_run(v);
+        if (r == 0) return p;
+        if (r < 8) v = (v << (64 - 8 * r)) | (ZEROS >> (8 * r));  // the r digits, '0's before them
+        w = static_cast<std::uint64_t>(POW10_INT[r]) * w + eight_value(v);
+        n += r;
+        p += r;
+        if (r < 8) return p;
+    }
     while (digit(p, end)) {
         w = 10 * w + static_cast<unsigned>(*p++ - '0');
-        if (w != 0) ++digits;
+        ++n;
     }
-    bool any = p != s;
+    return p;
+}
+
+inline int bit_length(u128 x) {
+    const auto high = static_cast<std::uint64_t>(x >> 64), low = static_cast<std::uint64_t>(x);
+    return high ? 128 - __builtin_clzll(high) : (low ? 64 - __builtin_clzll(low) : 0);
+}
+
+// w / 10^k against the midpoint between the positive normal float64 whose bits are `bits` and the
+// next one up: -1, 0 or 1, exactly (128-bit integers); 2 when the products would not fit. The
+// float64 is m 2^e (2**52 <= m < 2**53), the next one (m + 1) 2^e, the midpoint (2m + 1) 2^(e - 1).
+inline int versus_midpoint(std::uint64_t w, int k, std::uint64_t bits) {
+    const std::uint64_t m = (bits & ((std::uint64_t{1} << 52) - 1)) | (std::uint64_t{1} << 52);
+    const int e = static_cast<int>(bits >> 52) - 1075;
+    u128 lhs = w, rhs = static_cast<u128>(2 * m + 1) * POW10_INT[k];  // < 2**54 10^22 < 2**128
+    const int shift = 1 - e;  // w 2^(1 - e) against (2m + 1) 10^k, or w against (2m + 1) 10^k 2^(e - 1)
+    if (shift >= 0) {
+        if (bit_length(lhs) + shift > 127) return 2;
+        lhs <<= shift;
+    } else {
+        if (bit_length(rhs) - shift > 127) return 2;
+        rhs <<= -shift;
+    }
+    return lhs < rhs ? -1 : (lhs > rhs ? 1 : 0);
+}
+
+// w / 10^k correctly rounded to float64 (ties to even), for 2**53 < w < 2**64 and 1 <= k <= 22:
+// a first guess from two roundings (a few units in the last place off at most), moved to the
+// float64 nearest the exact quotient by exact comparisons with the midpoints around it. The
+// quotient is positive and normal (at least 2**53 / 10^22). False when it cannot tell.
+inline bool divided(std::uint64_t w, int k, double& v) {
+    const double guess = static_cast<double>(w) / POW10[k];
+    std::uint64_t bits;
+    std::memcpy(&bits, &guess, 8);
+    for (int step = 0; step < 8; ++step) {
+        const int up = versus_midpoint(w, k, bits);  // above the midpoint to the next (or on it, odd)
+        if (up == 2) return false;
+        if (up > 0 || (up == 0 && (bits & 1))) {
+            ++bits;
+            continue;
+        }
+        const int down = versus_midpoint(w, k, bits - 1);  // below the midpoint to the previous
+        if (down == 2) return false;
+        if (down < 0 || (down == 0 && !((bits - 1) & 1))) {
+            --bits;
+            continue;
+        }
+        std::memcpy(&v, &bits, 8);
+        return true;
+    }
+    return false;
+}
+
+// The usual field (digits, an optional '.' and digits, an optional exponent) when its digits
+// make an integer w < 2**64 (at most 19 of them) and its decimal exponent q is within [-22, 22]:
+// for w <= 2**53, w and 10^|q| are exact in float64 and one IEEE multiplication or division
+// rounds w 10^q correctly (Clinger's fast path); for a larger w and q < 0, `divided`. Returns the
+// field's end, or nullptr to leave the field to from_chars.
+inline const char* decimal(const char* s, const char* end, bool negative, double& v) {
+    std::uint64_t w = 0;
+    int n = 0, q = 0;
+    const char* p = digits_into(s, end, w, n);
     if (p < end && *p == '.') {
         const char* f = ++p;
-        while (digit(p, end)) {
-            w = 10 * w + static_cast<unsigned>(*p++ - '0');
-            if (w != 0) ++digits;
-        }
+        p = digits_into(p, end, w, n);
         q = -static_cast<int>(p - f);
-        any = any || p != f;
     }
-    if (!any || digits > 19) return nullptr;  // 19 digits: w < 10^19 < 2**64, no overflow
+    if (n == 0 || n > 19) return nullptr;  // 19 digits: w < 10^19 < 2**64, no overflow
     if (p < end && (*p == 'e' || *p == 'E')) {
         ++p;
         bool minus = false;
@@ -98,9 +194,14 @@ inline const char* clinger(const char* s, const char* end, bool negative, double
         if (digit(p, end)) return nullptr;
         q += minus ? -e : e;
     }
-    if (!ends_here(p, end) || q < -22 || q > 22 || w > (std::uint64_t{1} << 53)) return nullptr;
-    double x = static_cast<double>(w);
-    x = q < 0 ? x / POW10[-q] : x * POW10[q];
+    if (!ends_here(p, end) || q < -22 || q > 22) return nullptr;
+    double x;
+    if (w <= (std::uint64_t{1} << 53)) {
+        x = static_cast<double>(w);
+        x = q < 0 ? x / POW10[-q] : x * POW10[q];
+    } else if (q >= 0 || !divided(w, -q, x)) {
+        return nullptr;
+    }
     v = negative ? -x : x;
     return p;
 }
@@ -110,7 +211,7 @@ inline const char* float_field(const char* p, const char* end, double& v) {
     const char* s = signed_start(p, end);
     if (s == nullptr) return nullptr;
     const bool negative = *s == '-';
-    if (const char* q = clinger(s + negative, end, negative, v)) return q;
+    if (const char* q = decimal(s + negative, end, negative, v)) return q;
     auto r = std::from_chars(s, end, v);
     if (r.ec != std::errc() || !ends_here(r.ptr, end)) return nullptr;
     if (std::isnan(v) && std::memchr(s, '(', r.ptr - s) != nullptr) return nullptr;  // 'nan(...)': from_chars only
@@ -121,6 +222,14 @@ inline const char* float_field(const char* p, const char* end, double& v) {
 inline const char* int_field(const char* p, const char* end, std::int64_t& v) {
     const char* s = signed_start(p, end);
     if (s == nullptr) return nullptr;
+    const bool negative = *s == '-';
+    std::uint64_t w = 0;
+    int n = 0;
+    const char* stop = digits_into(s + negative, end, w, n);
+    if (n > 0 && n <= 15 && ends_here(stop, end)) {  // the usual id or type: below 10^15 < 2**53
+        v = negative ? -static_cast<std::int64_t>(w) : static_cast<std::int64_t>(w);
+        return stop;
+    }
     auto r = std::from_chars(s, end, v);
     if (r.ec == std::errc() && ends_here(r.ptr, end)) return (v < MAX_EXACT && v > -MAX_EXACT) ? r.ptr : nullptr;
     double d;

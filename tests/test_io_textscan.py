@@ -235,3 +235,39 @@ def test_a_block_longer_than_the_first_read_grows_its_buffer(tmp_path, monkeypat
             assert bytes(got) == "".join(lines[a.line - count:a.line]).encode() and count == min(n, 6000 - (a.line - count))
             assert a.tell() == first + len(got)
         assert a.readline() == b""
+
+
+def _midpoints(rng, n):
+    """Decimal words of exact midpoints between adjacent float64 (ties: the even one wins), and
+    of the decimals one unit of their last digit either side, 16 to 19 digits after scaling."""
+    words = []
+    for _ in range(n):
+        m = int(rng.integers(2**52, 2**53))
+        j = int(rng.integers(1, 5))  # the midpoint (2m + 1) / 2^j has j decimals... times 5^j
+        digits = (2 * m + 1) * 5**j  # the midpoint is digits / 10^j, exactly
+        for d in (digits - 1, digits, digits + 1):
+            text = str(d)
+            words.append(f"{text[:-j]}.{text[-j:]}")
+    return words
+
+
+def test_long_decimals_of_the_exact_division_path_are_pythons_float():
+    """16 to 19 significant digits (integers above 2**53, the %.17g and repr forms) and a point:
+    the parser's exact division (a guess moved to the nearest float64 by 128-bit comparisons),
+    on random words, on exact ties between two float64 and beside them; and the 8-digit steps
+    of the digit scan on every length and position of the point."""
+    rng = np.random.default_rng(17)
+    words = _midpoints(rng, 3000)
+    for _ in range(20_000):
+        digits = str(int(rng.integers(10**15, 10**19, dtype=np.uint64)))
+        cut = int(rng.integers(0, len(digits) + 1))
+        words.append(f"{digits[:cut]}.{digits[cut:]}")
+        words.append(repr(float(rng.uniform(0, 10.0 ** rng.integers(-6, 19)))))
+        words.append(f"{rng.normal() * 10.0 ** rng.integers(-5, 16):.17g}")
+    words += [f"{'1' * k}.{'2' * j}" for k in range(0, 20) for j in range(0, 20) if k + j > 0]
+    got, _, bad = scan((" \n".join(words) + "\n").encode(), len(words), 1, [0])
+    assert bad == -1
+    assert np.array_equal(got[0].view(np.int64), np.array([float(w) for w in words]).view(np.int64))
+    ties = [w for k, w in enumerate(words[:9000]) if k % 3 == 1]
+    below = np.array([float(w) for w in ties])
+    assert np.count_nonzero(below.view(np.int64) % 2 == 0) == len(ties)  # each tie went to the even one
