@@ -212,8 +212,8 @@ def disks(positions: Any, radii: Any, box: Any, *, ids: np.ndarray | None = None
     def name(i: int) -> str:
         return f"particle {i}" if ids is None else f"particle id {ids[i]}"
 
-    bad = np.flatnonzero(~np.isfinite(pos).all(axis=1))
-    if bad.size:
+    if not np.isfinite(pos).all():  # the row-wise test (slow: 0.2 ms per 10^4) only to name the first bad row
+        bad = np.flatnonzero(~np.isfinite(pos).all(axis=1))
         raise InputError(f"{name(bad[0])} has a non-finite position {tuple(pos[bad[0]].tolist())}; "
                          "expected finite numbers", key="positions")
     bad = np.flatnonzero(~(np.isfinite(rad) & (rad > 0)))

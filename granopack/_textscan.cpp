@@ -80,12 +80,9 @@ static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__, "the 8-byte steps read 
 
 constexpr std::uint64_t ZEROS = 0x3030303030303030;  // eight '0'
 
-// How many of the 8 bytes of v (read little-endian: the first byte lowest) are digits before the
-// first byte that is not one (0 to 8).
-inline int digit_run(std::uint64_t v) {
-    const std::uint64_t x = v ^ ZEROS;  // a digit's byte becomes 0 to 9
-    const std::uint64_t other = (((x & 0x7F7F7F7F7F7F7F7F) + 0x7676767676767676) | x) & 0x8080808080808080;
-    return other == 0 ? 8 : __builtin_ctzll(other) / 8;
+// Whether the 8 bytes of v are all ASCII digits.
+inline bool eight_digits(std::uint64_t v) {
+    return ((v & 0xF0F0F0F0F0F0F0F0) | (((v + 0x0606060606060606) & 0xF0F0F0F0F0F0F0F0) >> 4)) == 0x3333333333333333;
 }
 
 // The number the 8 ASCII digits of v make (its first byte the most significant digit): pairs,
@@ -98,19 +95,16 @@ inline std::uint64_t eight_value(std::uint64_t v) {
     return (((v & mask) * mul1) + (((v >> 16) & mask) * mul2)) >> 32;
 }
 
-// The digits from p appended to w (w = 10^k w + the k digits, modulo 2**64), up to 8 at a time
-// while 8 bytes remain; n counts them. Returns the end of the digits.
+// The digits from p appended to w (w = 10^k w + the k digits, modulo 2**64), one by one, or with
+// `chunks` 8 at a time while 8 digits follow (a fraction's long run: %.17g, repr); n counts them.
+// Returns the end of the digits.
+template <bool chunks>
 inline const char* digits_into(const char* p, const char* end, std::uint64_t& w, int& n) {
-    while (end - p >= 8) {
-        std::uint64_t v;
-        std::memcpy(&v, p, 8);
-        const int r = digit_run(v);
-        if (r == 0) return p;
-        if (r < 8) v = (v << (64 - 8 * r)) | (ZEROS >> (8 * r));  // the r digits, '0's before them
-        w = static_cast<std::uint64_t>(POW10_INT[r]) * w + eight_value(v);
-        n += r;
-        p += r;
-        if (r < 8) return p;
+    std::uint64_t v;
+    while (chunks && end - p >= 8 && digit(p + 1, end) && (std::memcpy(&v, p, 8), eight_digits(v))) {
+        w = 100000000 * w + eight_value(v);
+        n += 8;
+        p += 8;
     }
     while (digit(p, end)) {
         w = 10 * w + static_cast<unsigned>(*p++ - '0');
@@ -119,52 +113,36 @@ inline const char* digits_into(const char* p, const char* end, std::uint64_t& w,
     return p;
 }
 
-inline int bit_length(u128 x) {
-    const auto high = static_cast<std::uint64_t>(x >> 64), low = static_cast<std::uint64_t>(x);
-    return high ? 128 - __builtin_clzll(high) : (low ? 64 - __builtin_clzll(low) : 0);
-}
-
-// w / 10^k against the midpoint between the positive normal float64 whose bits are `bits` and the
-// next one up: -1, 0 or 1, exactly (128-bit integers); 2 when the products would not fit. The
-// float64 is m 2^e (2**52 <= m < 2**53), the next one (m + 1) 2^e, the midpoint (2m + 1) 2^(e - 1).
-inline int versus_midpoint(std::uint64_t w, int k, std::uint64_t bits) {
-    const std::uint64_t m = (bits & ((std::uint64_t{1} << 52) - 1)) | (std::uint64_t{1} << 52);
-    const int e = static_cast<int>(bits >> 52) - 1075;
-    u128 lhs = w, rhs = static_cast<u128>(2 * m + 1) * POW10_INT[k];  // < 2**54 10^22 < 2**128
-    const int shift = 1 - e;  // w 2^(1 - e) against (2m + 1) 10^k, or w against (2m + 1) 10^k 2^(e - 1)
-    if (shift >= 0) {
-        if (bit_length(lhs) + shift > 127) return 2;
-        lhs <<= shift;
-    } else {
-        if (bit_length(rhs) - shift > 127) return 2;
-        rhs <<= -shift;
-    }
-    return lhs < rhs ? -1 : (lhs > rhs ? 1 : 0);
-}
-
 // w / 10^k correctly rounded to float64 (ties to even), for 2**53 < w < 2**64 and 1 <= k <= 22:
-// a first guess from two roundings (a few units in the last place off at most), moved to the
-// float64 nearest the exact quotient by exact comparisons with the midpoints around it. The
-// quotient is positive and normal (at least 2**53 / 10^22). False when it cannot tell.
+// a first guess from two roundings (a few units in the last place off at most), checked and moved
+// to the float64 nearest the exact quotient in 128-bit integers. With the guess y = m 2^e
+// (2**52 <= m < 2**53, the bits `bits`) and a = max(-e, 0), b = max(e, 0):
+//     (w / 10^k - y) / 2^e = D / S,  D = w 2^a - m 10^k 2^b,  S = 10^k 2^b,
+// exact integers below 2**127 (w 2^a is about m 10^k <= 2**53 10^22), so y is the answer when
+// -S <= 2D <= S (the midpoints; below the lowest m of a binade the next float64 down is half as
+// far: -S <= 4D), ties to the even m. The quotient is positive and normal (at least
+// 2**53 / 10^22). False when it cannot tell.
 inline bool divided(std::uint64_t w, int k, double& v) {
     const double guess = static_cast<double>(w) / POW10[k];
     std::uint64_t bits;
     std::memcpy(&bits, &guess, 8);
+    constexpr std::uint64_t low = std::uint64_t{1} << 52;
     for (int step = 0; step < 8; ++step) {
-        const int up = versus_midpoint(w, k, bits);  // above the midpoint to the next (or on it, odd)
-        if (up == 2) return false;
-        if (up > 0 || (up == 0 && (bits & 1))) {
+        const std::uint64_t m = (bits & (low - 1)) | low;
+        const int e = static_cast<int>(bits >> 52) - 1075;
+        const int a = e < 0 ? -e : 0, b = e > 0 ? e : 0;
+        if (64 - __builtin_clzll(w) + a > 126 || b > 52) return false;
+        const u128 s = POW10_INT[k] << b;
+        const auto d = static_cast<__int128>((static_cast<u128>(w) << a) - static_cast<u128>(m) * s);
+        const __int128 twice = 2 * d, far = static_cast<__int128>(s);
+        if (twice > far || (twice == far && (bits & 1))) {
             ++bits;
-            continue;
-        }
-        const int down = versus_midpoint(w, k, bits - 1);  // below the midpoint to the previous
-        if (down == 2) return false;
-        if (down < 0 || (down == 0 && !((bits - 1) & 1))) {
+        } else if (m == low ? 2 * twice < -far || (2 * twice == -far && (bits & 1)) : twice < -far || (twice == -far && (bits & 1))) {
             --bits;
-            continue;
+        } else {
+            std::memcpy(&v, &bits, 8);
+            return true;
         }
-        std::memcpy(&v, &bits, 8);
-        return true;
     }
     return false;
 }
@@ -177,10 +155,10 @@ inline bool divided(std::uint64_t w, int k, double& v) {
 inline const char* decimal(const char* s, const char* end, bool negative, double& v) {
     std::uint64_t w = 0;
     int n = 0, q = 0;
-    const char* p = digits_into(s, end, w, n);
+    const char* p = digits_into<false>(s, end, w, n);
     if (p < end && *p == '.') {
         const char* f = ++p;
-        p = digits_into(p, end, w, n);
+        p = digits_into<true>(p, end, w, n);
         q = -static_cast<int>(p - f);
     }
     if (n == 0 || n > 19) return nullptr;  // 19 digits: w < 10^19 < 2**64, no overflow
@@ -222,14 +200,6 @@ inline const char* float_field(const char* p, const char* end, double& v) {
 inline const char* int_field(const char* p, const char* end, std::int64_t& v) {
     const char* s = signed_start(p, end);
     if (s == nullptr) return nullptr;
-    const bool negative = *s == '-';
-    std::uint64_t w = 0;
-    int n = 0;
-    const char* stop = digits_into(s + negative, end, w, n);
-    if (n > 0 && n <= 15 && ends_here(stop, end)) {  // the usual id or type: below 10^15 < 2**53
-        v = negative ? -static_cast<std::int64_t>(w) : static_cast<std::int64_t>(w);
-        return stop;
-    }
     auto r = std::from_chars(s, end, v);
     if (r.ec == std::errc() && ends_here(r.ptr, end)) return (v < MAX_EXACT && v > -MAX_EXACT) ? r.ptr : nullptr;
     double d;

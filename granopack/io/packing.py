@@ -132,7 +132,7 @@ class Packing:
             pos, rad = disks(self.positions, self.radii, self.box, ids=ids)
         except (InputError, ValueError) as exc:
             raise InputError(f"{where}{exc}", key=getattr(exc, "key", None)) from None
-        sorted_ids = np.sort(ids)
+        sorted_ids = ids if np.all(ids[1:] > ids[:-1]) else np.sort(ids)  # readers give them increasing
         dup = np.flatnonzero(sorted_ids[1:] == sorted_ids[:-1])
         if dup.size:
             raise InputError(f"{where}particle id {sorted_ids[dup[0]]} appears twice; expected unique ids", key="ids")
