@@ -271,3 +271,25 @@ def test_long_decimals_of_the_exact_division_path_are_pythons_float():
     ties = [w for k, w in enumerate(words[:9000]) if k % 3 == 1]
     below = np.array([float(w) for w in ties])
     assert np.count_nonzero(below.view(np.int64) % 2 == 0) == len(ties)  # each tie went to the even one
+
+
+@pytest.mark.parametrize("keep_max, kept", [(1 << 27, True), (1 << 16, False)])
+def test_a_block_larger_than_the_first_read_reuses_the_kept_buffer_up_to_keep_max(tmp_path, monkeypatch, keep_max, kept):
+    """A block that outgrows the first read (`_CHUNK_MAX`) is read into one buffer, kept for the
+    thread's next block when it is at most `_KEEP_MAX` bytes (no fresh memory to fault in frame
+    after frame), so the next file's block of the same size lands in the same buffer."""
+    from granopack.io import text
+
+    monkeypatch.setattr(text, "_CHUNK_MAX", 1 << 12)
+    monkeypatch.setattr(text, "_KEEP_MAX", keep_max)
+    monkeypatch.setattr(text, "_CHUNKS", type(text._CHUNKS)())  # this test's own thread buffer
+    lines = [f"{k} {'x' * (40 + k % 50)}\n" for k in range(5000)]
+    path = tmp_path / "big.txt"
+    path.write_bytes("".join(lines).encode())
+    buffers = []
+    for _ in range(2):
+        with Lines(path) as a:
+            got, count = a.block(5000)
+            assert count == 5000 and bytes(got) == "".join(lines).encode()
+            buffers.append(got.obj)
+    assert (buffers[0] is buffers[1]) == kept and (text._CHUNKS.buffer is buffers[1]) == kept

@@ -48,9 +48,12 @@ _EXPECTED = "expected a text file, plain or compressed with gzip, bzip2, xz or z
 _LINES_AT_A_TIME = 1 << 16
 #: Bytes of the first read of a block (then up to four times as many at a time, as the lines come).
 _CHUNK_MAX = 1 << 24
+#: The largest buffer kept for the next block: a frame of 10^6 atoms (52 MB as
+#: `benchmarks/bench_reading.py` writes them) is read into the same memory frame after frame.
+_KEEP_MAX = 1 << 27
 
 #: The buffer `Lines.block` reads a plain file into, one per thread, kept between blocks and
-#: files up to `_CHUNK_MAX` bytes (fresh memory costs a page fault per 4 KiB).
+#: files up to `_KEEP_MAX` bytes (fresh memory costs a page fault per 4 KiB).
 _CHUNKS = threading.local()
 
 
@@ -63,7 +66,7 @@ def _chunk_buffer(size: int, old: bytearray | None = None, filled: int = 0) -> b
         if filled:
             memoryview(new)[:filled] = memoryview(buffer)[:filled]
         buffer = new
-        if size <= _CHUNK_MAX:
+        if size <= _KEEP_MAX:
             _CHUNKS.buffer = buffer
     return buffer
 
