@@ -1,6 +1,7 @@
 """Reading LAMMPS dumps: atoms per second of granopack's reader against its peers, in the same run.
 
     .venv/bin/python benchmarks/bench_reading.py [--repeats 5] [--tools ...] [--ovito-python PYTHON]
+        [--baseline-python PYTHON]
 
 Three files (columns ``id type x y z radius``, floats as Python's repr: up to 17 digits, z = 0, a
 2D periodic box; the layout of ``benchmarks/bench_analysis.py``'s dump): one frame of 10⁴
@@ -17,7 +18,9 @@ building its object):
 - ``pandas``: ``pandas.read_csv`` with the C engine (``sep=' '``) of the atom lines of each
   frame (single frames only: pandas has no frame loop; skipped when pandas is not installed);
 - ``ovito``: OVITO's ``import_file(...).compute(frame)`` in a subprocess of `--ovito-python`
-  (a Python with the ovito module; skipped without it).
+  (a Python with the ovito module; skipped without it);
+- ``baseline``: another version's ``read_lammps_dump`` (before/after: `--baseline-python` of
+  main's checkout) in a subprocess, timed as ``granopack``.
 
 Prints, with the load average before and after, the median of `--repeats` runs (after one
 untimed run; a run of the 10⁴-atom frame reads it 20 times and counts the mean) of CPU seconds
@@ -118,6 +121,33 @@ for r in range(repeats + 1):  # the first run untimed
 print(json.dumps({"cpu": cpu, "wall": wall, "atoms": n}))
 """
 
+_BASELINE = """
+import json, sys, time
+from granopack.io import read_lammps_dump
+path, repeats, inner = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
+cpu, wall = [], []
+for r in range(repeats + 1):  # the first run untimed
+    c, t = time.process_time(), time.perf_counter()
+    for _ in range(inner):
+        n = sum(p.n_particles for p in read_lammps_dump(path))
+    if r:
+        cpu.append((time.process_time() - c) / inner)
+        wall.append((time.perf_counter() - t) / inner)
+print(json.dumps({"cpu": cpu, "wall": wall, "atoms": n}))
+"""
+
+
+def _subprocess(python: str, code: str, path: Path, repeats: int, inner: int, atoms: int) -> tuple[float, float]:
+    """Median CPU and wall seconds of `code` run by `python` in a subprocess (in a neutral folder,
+    so that it imports its own granopack, not this checkout's)."""
+    with tempfile.TemporaryDirectory() as cwd:
+        res = subprocess.run([python, "-c", code, str(path), str(repeats), str(inner)], capture_output=True,
+                             text=True, check=True, cwd=cwd)
+    got = json.loads(res.stdout.strip().splitlines()[-1])
+    assert got["atoms"] == atoms, (python, got["atoms"])
+    return statistics.median(got["cpu"]), statistics.median(got["wall"])
+
+
 TOOLS = {"granopack": _granopack, "granopack-scan": _granopack_scan, "loadtxt": _loadtxt,
          "mdanalysis": _mdanalysis, "pandas": _pandas}
 
@@ -130,8 +160,10 @@ def _have_pandas() -> bool:
     return True
 
 
-def bench(path: Path, n: int, frames: int, tools: list[str], repeats: int, ovito: str | None) -> dict:
-    """Median CPU and wall seconds per tool on one file (None: the tool does not read it)."""
+def bench(path: Path, n: int, frames: int, tools: list[str], repeats: int, ovito: str | None,
+          baseline: str | None = None) -> dict:
+    """Median CPU and wall seconds per tool on one file (None: the tool does not read it); with
+    `baseline` (a Python whose granopack is another version, e.g. main's), its read_lammps_dump too."""
     times: dict[str, tuple[list[float], list[float]]] = {t: ([], []) for t in tools}
     inner = max(1, 200_000 // (n * frames))  # a small file is read `inner` times per run
     tools = [t for t in tools if not (t == "granopack-scan" and frames == 1)]
@@ -149,12 +181,10 @@ def bench(path: Path, n: int, frames: int, tools: list[str], repeats: int, ovito
             times[tool][0].append(cpu)
             times[tool][1].append(wall)
     out = {t: (statistics.median(c), statistics.median(w)) for t, (c, w) in times.items() if c}
+    if baseline:
+        out["baseline"] = _subprocess(baseline, _BASELINE, path, repeats, inner, n * frames)
     if ovito:
-        res = subprocess.run([ovito, "-c", _OVITO, str(path), str(repeats), str(inner)], capture_output=True,
-                             text=True, check=True)
-        got = json.loads(res.stdout.strip().splitlines()[-1])
-        assert got["atoms"] == n * frames
-        out["ovito"] = (statistics.median(got["cpu"]), statistics.median(got["wall"]))
+        out["ovito"] = _subprocess(ovito, _OVITO, path, repeats, inner, n * frames)
     return out
 
 
@@ -164,6 +194,9 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--tools", nargs="+", default=[t for t in TOOLS if t != "pandas" or _have_pandas()],
                     choices=list(TOOLS))
     ap.add_argument("--ovito-python", default=None, help="a Python with the ovito module (default: no OVITO)")
+    ap.add_argument("--baseline-python", default=None,
+                    help="a Python with another granopack (e.g. /work/base/.venv/bin/python, main's): its reader "
+                         "in a subprocess, as 'baseline' (default: none)")
     ap.add_argument("--cases", nargs="+", default=["1e4", "1e6", "100x1e4"], choices=["1e4", "1e6", "100x1e4"])
     args = ap.parse_args(argv)
     cases = {"1e4": (10_000, 1), "1e6": (1_000_000, 1), "100x1e4": (10_000, 100)}
@@ -173,7 +206,7 @@ def main(argv: list[str] | None = None) -> None:
             path = Path(tmp) / f"{case}.dump"
             write_dump(path, n, frames)
             load = open("/proc/loadavg").read().split()[0]
-            res = bench(path, n, frames, args.tools, args.repeats, args.ovito_python)
+            res = bench(path, n, frames, args.tools, args.repeats, args.ovito_python, args.baseline_python)
             after = open("/proc/loadavg").read().split()[0]
             atoms = n * frames
             print(f"{case}: {frames} frame(s) of {n} atoms, {os.path.getsize(path) / 1e6:.1f} MB; median of "
