@@ -10,6 +10,8 @@ into float64 arrays, everything included (opening the file, finding the frames, 
 building its object):
 
 - ``granopack``: ``read_lammps_dump`` (a checked ``Packing`` per frame, ids sorted, box);
+- ``granopack-1``: the same with the compiled parser in one thread (``granopack`` parses a frame
+  of >= 65 536 atoms in two threads where two cores are the process's);
 - ``granopack-scan``: ``read_lammps_dump(..., deferred=True)``, the parent's scan of the frame
   offsets for ``analyze --jobs`` (100-frame file only: atoms scanned per second);
 - ``loadtxt``: ``numpy.loadtxt`` of each frame's atom lines (the header lines read by hand);
@@ -68,6 +70,16 @@ def write_dump(path: Path, n: int, frames: int, *, seed: int = 0) -> None:
 
 def _granopack(path: Path, n: int, frames: int) -> int:
     return sum(p.n_particles for p in read_lammps_dump(path))
+
+
+def _granopack_1(path: Path, n: int, frames: int) -> int:
+    from granopack.io import lammps
+
+    threads, lammps._PARSE_THREADS = lammps._PARSE_THREADS, 1
+    try:
+        return _granopack(path, n, frames)
+    finally:
+        lammps._PARSE_THREADS = threads
 
 
 def _granopack_scan(path: Path, n: int, frames: int) -> int:
@@ -148,7 +160,7 @@ def _subprocess(python: str, code: str, path: Path, repeats: int, inner: int, at
     return statistics.median(got["cpu"]), statistics.median(got["wall"])
 
 
-TOOLS = {"granopack": _granopack, "granopack-scan": _granopack_scan, "loadtxt": _loadtxt,
+TOOLS = {"granopack": _granopack, "granopack-1": _granopack_1, "granopack-scan": _granopack_scan, "loadtxt": _loadtxt,
          "mdanalysis": _mdanalysis, "pandas": _pandas}
 
 

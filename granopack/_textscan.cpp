@@ -1,7 +1,7 @@
 // The number table of a text block, parsed in one pass (granopack.io.lammps' atom lines), and
 // the line scans around it (where a block of n lines ends, which of its lines are odd).
 //
-// `columns(block, rows, n_cols, usecols, int_cols=[], finite=0)` reads `rows` lines of
+// `columns(block, rows, n_cols, usecols, int_cols=[], finite=0, threads=1)` reads `rows` lines of
 // whitespace-separated fields (space, tab, CR, VT, FF) from the bytes `block` and returns the
 // fields `usecols` of every line as float64 (one row of the answer per field), correctly rounded (std::from_chars: the same
 // values as Python's float() and numpy.loadtxt), the fields `int_cols` as int64 (integers, or
@@ -10,7 +10,10 @@
 // every needed field is a plain decimal number (optional '-' or '+', digits, '.', exponent;
 // 'inf' and 'nan' too); otherwise its third answer is the first row it could not read, and the
 // caller's NumPy path gives the line-exact message. It holds no Python object while parsing,
-// so it releases the GIL.
+// so it releases the GIL; with `threads` >= 2 a large table is parsed in two threads (the same
+// answer). Digits of a fraction are taken 8 bytes at a time; a decimal of at most 19 digits and an
+// exponent within +-22 is converted exactly here (Clinger's fast path, or a 128-bit remainder), any
+// other by std::from_chars.
 //
 // `line_ends(data, start, n)`: where the n-th line after byte `start` ends (the offset after its
 // '\n') and how many whole lines there are up to there (fewer than n when `data` ends first).
@@ -27,6 +30,7 @@
 #include <cstdint>
 #include <cstring>
 #include <system_error>
+#include <thread>
 #include <utility>
 #include <vector>
 
@@ -221,10 +225,12 @@ struct Out {
     std::int64_t* ints;  // (n_ints, rows)
 };
 
-// Parse rows into out; return -1 on success, else the first bad row.
-std::int64_t parse(const char* p, const char* end, std::int64_t rows, int n_cols, const std::vector<Slot>& slots,
-                   const Out& out) {
-    for (std::int64_t row = 0; row < rows; ++row) {
+// Parse the rows from p into rows first, first + 1, ... of out, whose tables have `stride` rows:
+// `count` of them, or with count < 0 every line up to `end`. Returns -1 on success, else the
+// first bad row (counted from 0 for the whole table).
+std::int64_t parse(const char* p, const char* end, std::int64_t first, std::int64_t count, std::int64_t stride,
+                   int n_cols, const std::vector<Slot>& slots, const Out& out) {
+    for (std::int64_t row = first; row < stride && (count < 0 ? p < end : row < first + count); ++row) {
         double* reals = out.reals + row;
         std::int64_t* ints = out.ints + row;
         int field = 0;
@@ -237,9 +243,9 @@ std::int64_t parse(const char* p, const char* end, std::int64_t rows, int n_cols
                 double v;
                 p = float_field(p, end, v);
                 if (p == nullptr || (static_cast<std::size_t>(slot.index) < out.finite && !std::isfinite(v))) return row;
-                reals[slot.index * rows] = v;
+                reals[slot.index * stride] = v;
             } else if (slot.what == Slot::integer) {
-                p = int_field(p, end, ints[slot.index * rows]);
+                p = int_field(p, end, ints[slot.index * stride]);
                 if (p == nullptr) return row;
             } else {
                 while (p < end && kind(p) == 0) ++p;
@@ -250,6 +256,31 @@ std::int64_t parse(const char* p, const char* end, std::int64_t rows, int n_cols
         if (p < end) ++p;  // the '\n'
     }
     return -1;
+}
+
+//: Tables of fewer rows are parsed in one thread whatever the caller allows (a thread costs ~0.1 ms).
+constexpr std::int64_t THREAD_ROWS = std::int64_t{1} << 16;
+
+// `rows` rows of the block [p, end) into out, in two threads when `threads` >= 2 and the table is
+// large: split at the first line end after the middle byte, the first half parsed here up to the
+// split, the second in a thread that first counts the lines before the split (its first row).
+// Each value is parsed the same way whoever parses it: the same table, the same first bad row.
+std::int64_t parse_table(const char* p, const char* end, std::int64_t rows, int n_cols, const std::vector<Slot>& slots,
+                         const Out& out, int threads) {
+    const char* nl = threads >= 2 && rows >= THREAD_ROWS
+                         ? static_cast<const char*>(std::memchr(p + (end - p) / 2, '\n', end - (p + (end - p) / 2)))
+                         : nullptr;
+    if (nl == nullptr) return parse(p, end, 0, rows, rows, n_cols, slots, out);
+    const char* split = nl + 1;
+    std::int64_t before = 0, late = -1;
+    std::thread second([&] {
+        for (const char* q = p; (q = static_cast<const char*>(std::memchr(q, '\n', split - q))) != nullptr; ++q) ++before;
+        if (before < rows) late = parse(split, end, before, rows - before, rows, n_cols, slots, out);
+    });
+    const std::int64_t early = parse(p, split, 0, -1, rows, n_cols, slots, out);
+    second.join();
+    if (before >= rows) return parse(p, end, 0, rows, rows, n_cols, slots, out);  // a block of more lines than rows
+    return early >= 0 ? early : late;
 }
 
 // The bytes of a buffer (bytes, bytearray, memoryview, mmap), read-only.
@@ -265,7 +296,7 @@ struct View {
 }  // namespace
 
 py::tuple columns(py::buffer block, std::int64_t rows, int n_cols, const std::vector<int>& usecols,
-                  const std::vector<int>& int_cols, std::size_t finite) {
+                  const std::vector<int>& int_cols, std::size_t finite, int threads) {
     View view(block);
     if (rows < 0 || n_cols < 1) throw std::invalid_argument("rows must be >= 0 and n_cols >= 1");
     std::vector<Slot> slots(n_cols);
@@ -284,7 +315,7 @@ py::tuple columns(py::buffer block, std::int64_t rows, int n_cols, const std::ve
     std::int64_t bad;
     {
         py::gil_scoped_release release;  // the caller holds `block` unchanged meanwhile
-        bad = parse(view.data(), view.data() + view.size(), rows, n_cols, slots, out);
+        bad = parse_table(view.data(), view.data() + view.size(), rows, n_cols, slots, out, threads);
     }
     return py::make_tuple(reals, ints, bad);
 }
@@ -330,11 +361,12 @@ py::tuple odd_lines(py::buffer block, std::int64_t short_len) {
 PYBIND11_MODULE(_textscan, m) {
     m.doc() = "One-pass parsing of whitespace-separated number tables, and line scans (granopack.io)";
     m.def("columns", &columns, py::arg("block"), py::arg("rows"), py::arg("n_cols"), py::arg("usecols"),
-          py::arg("int_cols") = std::vector<int>{}, py::arg("finite") = 0,
+          py::arg("int_cols") = std::vector<int>{}, py::arg("finite") = 0, py::arg("threads") = 1,
           "(len(usecols), rows) float64 of the fields `usecols` and (len(int_cols), rows) int64 of the fields "
           "`int_cols` of the first `rows` lines of `block`, and -1; or unfinished arrays and the first row that has "
           "not `n_cols` fields, a needed field that is no number (no integer below 2**53 for `int_cols`), or a "
-          "non-finite value in one of the first `finite` of `usecols`.");
+          "non-finite value in one of the first `finite` of `usecols`; in two threads when `threads` >= 2 and there are "
+          "at least 65536 rows.");
     m.def("line_ends", &line_ends, py::arg("data"), py::arg("start"), py::arg("n"),
           "(offset after the n-th '\\n' from `start`, n); or (offset after the last '\\n', the lines found) when "
           "`data` has fewer.");

@@ -293,3 +293,42 @@ def test_a_block_larger_than_the_first_read_reuses_the_kept_buffer_up_to_keep_ma
             assert count == 5000 and bytes(got) == "".join(lines).encode()
             buffers.append(got.obj)
     assert (buffers[0] is buffers[1]) == kept and (text._CHUNKS.buffer is buffers[1]) == kept
+
+
+def test_two_threads_parse_the_same_table_and_name_the_same_first_bad_row():
+    """A large table (>= 65 536 rows) split at a line end and parsed in two threads: the same
+    values bit for bit as one thread, and the same first bad row wherever the bad rows are
+    (first half, second half, both, the row at the split)."""
+    rng = np.random.default_rng(21)
+    rows = 70_000
+    words = [f"{k + 1} {k % 3 + 1} {v!r} {w:.17g} 0 {rng.uniform(0.2, 0.5):.6f}"
+             for k, (v, w) in enumerate(zip(rng.uniform(0, 1e4, rows).tolist(), rng.normal(size=rows).tolist()))]
+    block = ("\n".join(words) + "\n").encode()
+    one = scan(block, rows, 6, [2, 3, 4, 5], [0, 1], 4, 1)
+    two = scan(block, rows, 6, [2, 3, 4, 5], [0, 1], 4, 2)
+    assert one[2] == two[2] == -1
+    assert np.array_equal(one[0].view(np.int64), two[0].view(np.int64)) and np.array_equal(one[1], two[1])
+    assert np.array_equal(one[0][0], [float(w.split()[2]) for w in words])
+    middle = block[: len(block) // 2].count(b"\n")  # the row the split falls in
+    for bad in ([10], [60_000], [40_000, 65_000], [middle], [middle + 1], [middle - 1, middle + 2], [rows - 1]):
+        broken = list(words)
+        for k in bad:
+            broken[k] = broken[k].replace(" 0 ", " x ")
+        text = ("\n".join(broken) + "\n").encode()
+        assert scan(text, rows, 6, [2, 3, 4, 5], [0, 1], 4, 2)[2] == scan(text, rows, 6, [2, 3, 4, 5], [0, 1], 4, 1)[2] == min(bad)
+    short = block[: block.rindex(b"\n", 0, len(block) - 1) + 1]  # a line fewer than the rows asked for
+    assert scan(short, rows, 6, [2], [], 0, 2)[2] == scan(short, rows, 6, [2], [], 0, 1)[2] == rows - 1
+
+
+def test_a_large_frame_reads_the_same_with_the_parser_in_one_or_two_threads(tmp_path, monkeypatch):
+    rng = np.random.default_rng(22)
+    n = 70_000
+    pos = rng.uniform(0, 100, (n, 2))
+    path = write_text(tmp_path / "large.dump", dump_frame(pos, np.full(n, 0.1), (0, 0), (100, 100)))
+    got = []
+    for threads in (1, 2):
+        monkeypatch.setattr(lammps, "_PARSE_THREADS", threads)
+        (packing,) = read_lammps_dump(path)
+        got.append(packing)
+    assert np.array_equal(got[0].positions.view(np.int64), got[1].positions.view(np.int64))
+    assert np.array_equal(got[0].ids, got[1].ids) and np.array_equal(got[0].radii, got[1].radii)

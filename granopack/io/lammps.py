@@ -419,7 +419,8 @@ def _read_lammps_dump(name, radius_column, radius_map, overrides, wanted, length
             return
         try:
             yield from one_dimension(
-                _lammps_packing(name, frame, body, radius_column, radius_map, overrides, length_unit, mda, keep, dim)
+                _lammps_packing(name, frame, body, radius_column, radius_map, overrides, length_unit, mda, keep, dim,
+                                _PARSE_THREADS)
                 for _, (frame, body) in selected(wanted, scan, at))
         finally:
             if mda is not None:
@@ -503,7 +504,7 @@ def _extra_columns(cols: list[str], needed: list[str], body: bytes | memoryview)
 
 
 def _lammps_packing(name, frame: _Frame, body, radius_column, radius_map, overrides, length_unit, mda,
-                    keep=False, dim=None) -> Packing:
+                    keep=False, dim=None, threads=1) -> Packing:
     cols = frame.columns
     src = Provenance(file=name, frame=frame.index, timestep=frame.timestep)
     here = src.where(frame.atoms_line - 1)
@@ -551,7 +552,7 @@ def _lammps_packing(name, frame: _Frame, body, radius_column, radius_map, overri
         data = mda.frame(frame, needed, here)
         data.update({c: ints(data[c], c, src) for c in integers})
     else:
-        data = _parse_columns(body, needed + extra, integers, col, frame, src, checked=len(needed))
+        data = _parse_columns(body, needed + extra, integers, col, frame, src, checked=len(needed), threads=threads)
     ids = data["id"] if "id" in data else np.arange(1, n + 1, dtype=np.int64)
     if np.all(ids[1:] > ids[:-1]):  # already in id order (one rank, or dump_modify sort id): nothing to move
         order = np.arange(n)
@@ -626,9 +627,14 @@ def _atom_line(frame: _Frame, i, mda) -> int | None:
 
 _ROW = re.compile(r"row (\d+)")
 
+#: Threads the compiled parser may use for a large frame (>= 65 536 atoms) read by
+#: `read_lammps_dump` itself: two where two cores are ours. A `Deferred` frame (``analyze
+#: --jobs``: one worker process per core) is parsed in one.
+_PARSE_THREADS = min(2, len(os.sched_getaffinity(0)))
+
 
 def _parse_columns(block: bytes | memoryview, names: list[str], integers: list[str], col: Mapping[str, int],
-                   frame: _Frame, src: Provenance, checked: int) -> dict[str, np.ndarray]:
+                   frame: _Frame, src: Provenance, checked: int, threads: int = 1) -> dict[str, np.ndarray]:
     """The columns `names` of the atom lines (`block`, ``frame.n_atoms`` lines), by name: (N,)
     float64, and int64 for those in `integers` (exact integers below 2**53: ids, types); the
     first `checked` of `names` (all of `integers` among them) must be finite. `col` maps a
@@ -640,12 +646,13 @@ def _parse_columns(block: bytes | memoryview, names: list[str], integers: list[s
     value, an id that is no integer), or every block when it was not built, goes through
     ``numpy.loadtxt``, which gives the same float64 values and, on bad input, the messages:
     when every column is needed, loadtxt checks the field counts itself (and is faster without
-    `usecols`); otherwise the fields are counted.
+    `usecols`); otherwise the fields are counted. `threads`: how many threads the compiled parser
+    may use for a large block (the same values whatever the number).
     """
     if _scan_columns is not None:
         reals = [c for c in names if c not in integers]
         parsed, whole, bad = _scan_columns(block, frame.n_atoms, len(col), [col[c] for c in reals],
-                                           [col[c] for c in integers], checked - len(integers))
+                                           [col[c] for c in integers], checked - len(integers), threads)
         if bad < 0:
             return {**dict(zip(reals, parsed)), **dict(zip(integers, whole))}
     arr = _loadtxt_columns(_split(block), [col[c] for c in names], names, len(col), frame, src)
