@@ -29,6 +29,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <emmintrin.h>
 #include <system_error>
 #include <thread>
 #include <utility>
@@ -283,6 +284,22 @@ std::int64_t parse_table(const char* p, const char* end, std::int64_t rows, int 
     return early >= 0 ? early : late;
 }
 
+// Calls f(q) for each '\n' at q in [p, end), in order, while f returns true (16 bytes compared
+// at a time); returns false when f stopped it.
+template <class F>
+inline bool each_newline(const char* p, const char* end, F&& f) {
+    const __m128i nl = _mm_set1_epi8('\n');
+    for (; end - p >= 16; p += 16) {
+        auto mask = static_cast<unsigned>(
+            _mm_movemask_epi8(_mm_cmpeq_epi8(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p)), nl)));
+        for (; mask != 0; mask &= mask - 1)
+            if (!f(p + __builtin_ctz(mask))) return false;
+    }
+    for (; p < end; ++p)
+        if (*p == '\n' && !f(p)) return false;
+    return true;
+}
+
 // The bytes of a buffer (bytes, bytearray, memoryview, mmap), read-only.
 struct View {
     py::buffer_info info;
@@ -324,36 +341,34 @@ py::tuple line_ends(py::buffer data, std::int64_t start, std::int64_t n) {
     View view(data);
     if (start < 0 || start > view.size() || n < 0) throw std::invalid_argument("start or n out of range");
     const char* p = view.data() + start;
-    const char* end = view.data() + view.size();
     std::int64_t count = 0;
-    {
+    if (n > 0) {
         py::gil_scoped_release release;
-        while (count < n) {
-            const void* nl = std::memchr(p, '\n', end - p);
-            if (nl == nullptr) break;
-            p = static_cast<const char*>(nl) + 1;
-            ++count;
-        }
+        each_newline(p, view.data() + view.size(), [&](const char* nl) {
+            p = nl + 1;
+            return ++count < n;
+        });
     }
     return py::make_tuple(static_cast<std::int64_t>(p - view.data()), count);
 }
 
 py::tuple odd_lines(py::buffer block, std::int64_t short_len) {
     View view(block);
-    const char* p = view.data();
-    const char* end = p + view.size();
-    std::int64_t blank = -1, item = -1;
+    const char* line = view.data();
+    const char* end = line + view.size();
+    std::int64_t blank = -1, item = -1, k = 0;
+    auto look = [&](const char* stop, bool newline) {  // the line [line, stop), then the next
+        const char* q = line;
+        while (q < stop && kind(q) == 1) ++q;
+        if (q == stop && blank < 0 && (stop - line) + newline <= short_len) blank = k;
+        if (item < 0 && stop - q >= 5 && std::memcmp(q, "ITEM:", 5) == 0) item = k;
+        line = stop + 1;
+        ++k;
+        return blank < 0 || item < 0;
+    };
     {
         py::gil_scoped_release release;
-        for (std::int64_t k = 0; p < end && (blank < 0 || item < 0); ++k) {
-            const char* nl = static_cast<const char*>(std::memchr(p, '\n', end - p));
-            const char* stop = nl == nullptr ? end : nl;
-            const char* q = p;
-            while (q < stop && kind(q) == 1) ++q;
-            if (q == stop && blank < 0 && (stop - p) + (nl != nullptr) <= short_len) blank = k;
-            if (item < 0 && stop - q >= 5 && std::memcmp(q, "ITEM:", 5) == 0) item = k;
-            p = nl == nullptr ? end : nl + 1;
-        }
+        if (each_newline(line, end, [&](const char* nl) { return look(nl, true); }) && line < end) look(end, false);
     }
     return py::make_tuple(blank, item);
 }
