@@ -274,10 +274,16 @@ std::int64_t parse_table(const char* p, const char* end, std::int64_t rows, int 
     if (nl == nullptr) return parse(p, end, 0, rows, rows, n_cols, slots, out);
     const char* split = nl + 1;
     std::int64_t before = 0, late = -1;
-    std::thread second([&] {
-        for (const char* q = p; (q = static_cast<const char*>(std::memchr(q, '\n', split - q))) != nullptr; ++q) ++before;
-        if (before < rows) late = parse(split, end, before, rows - before, rows, n_cols, slots, out);
-    });
+    std::thread second;
+    try {
+        second = std::thread([&] {
+            for (const char* q = p; (q = static_cast<const char*>(std::memchr(q, '\n', split - q))) != nullptr; ++q)
+                ++before;
+            if (before < rows) late = parse(split, end, before, rows - before, rows, n_cols, slots, out);
+        });
+    } catch (const std::system_error&) {  // no thread to be had (a memory limit): one thread
+        return parse(p, end, 0, rows, rows, n_cols, slots, out);
+    }
     const std::int64_t early = parse(p, split, 0, -1, rows, n_cols, slots, out);
     second.join();
     if (before >= rows) return parse(p, end, 0, rows, rows, n_cols, slots, out);  // a block of more lines than rows
