@@ -238,13 +238,14 @@ def test_a_block_longer_than_the_first_read_grows_its_buffer(tmp_path, monkeypat
 
 
 def _midpoints(rng, n):
-    """Decimal words of exact midpoints between adjacent float64 (ties: the even one wins), and
-    of the decimals one unit of their last digit either side, 16 to 19 digits after scaling."""
+    """Decimal words of exact midpoints (2m + 1) / 2^j between the adjacent float64 m / 2^(j - 1)
+    and (m + 1) / 2^(j - 1) (2**52 <= m < 2**53; ties: the even m wins), each with the decimals
+    one unit of its last digit below and above: 17 to 20 digits, j of them after the point."""
     words = []
     for _ in range(n):
         m = int(rng.integers(2**52, 2**53))
-        j = int(rng.integers(1, 5))  # the midpoint (2m + 1) / 2^j has j decimals... times 5^j
-        digits = (2 * m + 1) * 5**j  # the midpoint is digits / 10^j, exactly
+        j = int(rng.integers(1, 5))
+        digits = (2 * m + 1) * 5**j  # (2m + 1) / 2^j = digits / 10^j, exactly
         for d in (digits - 1, digits, digits + 1):
             text = str(d)
             words.append(f"{text[:-j]}.{text[-j:]}")
