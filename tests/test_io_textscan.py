@@ -235,3 +235,101 @@ def test_a_block_longer_than_the_first_read_grows_its_buffer(tmp_path, monkeypat
             assert bytes(got) == "".join(lines[a.line - count:a.line]).encode() and count == min(n, 6000 - (a.line - count))
             assert a.tell() == first + len(got)
         assert a.readline() == b""
+
+
+def _midpoints(rng, n):
+    """Decimal words of exact midpoints (2m + 1) / 2^j between the adjacent float64 m / 2^(j - 1)
+    and (m + 1) / 2^(j - 1) (2**52 <= m < 2**53; ties: the even m wins), each with the decimals
+    one unit of its last digit below and above: 17 to 20 digits, j of them after the point."""
+    words = []
+    for _ in range(n):
+        m = int(rng.integers(2**52, 2**53))
+        j = int(rng.integers(1, 5))
+        digits = (2 * m + 1) * 5**j  # (2m + 1) / 2^j = digits / 10^j, exactly
+        for d in (digits - 1, digits, digits + 1):
+            text = str(d)
+            words.append(f"{text[:-j]}.{text[-j:]}")
+    return words
+
+
+def test_long_decimals_of_the_exact_division_path_are_pythons_float():
+    """16 to 19 significant digits (integers above 2**53, the %.17g and repr forms) and a point:
+    the parser's exact division (a guess moved to the nearest float64 by 128-bit comparisons),
+    on random words, on exact ties between two float64 and beside them; and the 8-digit steps
+    of the digit scan on every length and position of the point."""
+    rng = np.random.default_rng(17)
+    words = _midpoints(rng, 3000)
+    for _ in range(20_000):
+        digits = str(int(rng.integers(10**15, 10**19, dtype=np.uint64)))
+        cut = int(rng.integers(0, len(digits) + 1))
+        words.append(f"{digits[:cut]}.{digits[cut:]}")
+        words.append(repr(float(rng.uniform(0, 10.0 ** rng.integers(-6, 19)))))
+        words.append(f"{rng.normal() * 10.0 ** rng.integers(-5, 16):.17g}")
+    words += [f"{'1' * k}.{'2' * j}" for k in range(0, 20) for j in range(0, 20) if k + j > 0]
+    got, _, bad = scan((" \n".join(words) + "\n").encode(), len(words), 1, [0])
+    assert bad == -1
+    assert np.array_equal(got[0].view(np.int64), np.array([float(w) for w in words]).view(np.int64))
+    ties = [w for k, w in enumerate(words[:9000]) if k % 3 == 1]
+    below = np.array([float(w) for w in ties])
+    assert np.count_nonzero(below.view(np.int64) % 2 == 0) == len(ties)  # each tie went to the even one
+
+
+@pytest.mark.parametrize("keep_max, kept", [(1 << 27, True), (1 << 16, False)])
+def test_a_block_larger_than_the_first_read_reuses_the_kept_buffer_up_to_keep_max(tmp_path, monkeypatch, keep_max, kept):
+    """A block that outgrows the first read (`_CHUNK_MAX`) is read into one buffer, kept for the
+    thread's next block when it is at most `_KEEP_MAX` bytes (no fresh memory to fault in frame
+    after frame), so the next file's block of the same size lands in the same buffer."""
+    from granopack.io import text
+
+    monkeypatch.setattr(text, "_CHUNK_MAX", 1 << 12)
+    monkeypatch.setattr(text, "_KEEP_MAX", keep_max)
+    monkeypatch.setattr(text, "_CHUNKS", type(text._CHUNKS)())  # this test's own thread buffer
+    lines = [f"{k} {'x' * (40 + k % 50)}\n" for k in range(5000)]
+    path = tmp_path / "big.txt"
+    path.write_bytes("".join(lines).encode())
+    buffers = []
+    for _ in range(2):
+        with Lines(path) as a:
+            got, count = a.block(5000)
+            assert count == 5000 and bytes(got) == "".join(lines).encode()
+            buffers.append(got.obj)
+    assert (buffers[0] is buffers[1]) == kept and (text._CHUNKS.buffer is buffers[1]) == kept
+
+
+def test_two_threads_parse_the_same_table_and_name_the_same_first_bad_row():
+    """A large table (>= 65 536 rows) split at a line end and parsed in two threads: the same
+    values bit for bit as one thread, and the same first bad row wherever the bad rows are
+    (first half, second half, both, the row at the split)."""
+    rng = np.random.default_rng(21)
+    rows = 70_000
+    words = [f"{k + 1} {k % 3 + 1} {v!r} {w:.17g} 0 {rng.uniform(0.2, 0.5):.6f}"
+             for k, (v, w) in enumerate(zip(rng.uniform(0, 1e4, rows).tolist(), rng.normal(size=rows).tolist()))]
+    block = ("\n".join(words) + "\n").encode()
+    one = scan(block, rows, 6, [2, 3, 4, 5], [0, 1], 4, 1)
+    two = scan(block, rows, 6, [2, 3, 4, 5], [0, 1], 4, 2)
+    assert one[2] == two[2] == -1
+    assert np.array_equal(one[0].view(np.int64), two[0].view(np.int64)) and np.array_equal(one[1], two[1])
+    assert np.array_equal(one[0][0], [float(w.split()[2]) for w in words])
+    middle = block[: len(block) // 2].count(b"\n")  # the row the split falls in
+    for bad in ([10], [60_000], [40_000, 65_000], [middle], [middle + 1], [middle - 1, middle + 2], [rows - 1]):
+        broken = list(words)
+        for k in bad:
+            broken[k] = broken[k].replace(" 0 ", " x ")
+        text = ("\n".join(broken) + "\n").encode()
+        assert scan(text, rows, 6, [2, 3, 4, 5], [0, 1], 4, 2)[2] == scan(text, rows, 6, [2, 3, 4, 5], [0, 1], 4, 1)[2] == min(bad)
+    short = block[: block.rindex(b"\n", 0, len(block) - 1) + 1]  # a line fewer than the rows asked for
+    assert scan(short, rows, 6, [2], [], 0, 2)[2] == scan(short, rows, 6, [2], [], 0, 1)[2] == rows - 1
+
+
+def test_a_large_frame_reads_the_same_with_the_parser_in_one_or_two_threads(tmp_path, monkeypatch):
+    rng = np.random.default_rng(22)
+    n = 70_000
+    pos = rng.uniform(0, 100, (n, 2))
+    path = write_text(tmp_path / "large.dump", dump_frame(pos, np.full(n, 0.1), (0, 0), (100, 100)))
+    got = []
+    for threads in (1, 2):
+        monkeypatch.setattr(lammps, "_PARSE_THREADS", threads)
+        (packing,) = read_lammps_dump(path)
+        got.append(packing)
+    assert np.array_equal(got[0].positions.view(np.int64), got[1].positions.view(np.int64))
+    assert np.array_equal(got[0].ids, got[1].ids) and np.array_equal(got[0].radii, got[1].radii)
