@@ -70,6 +70,8 @@ _PAIR_SETS = (
         3: "bond direction (centre to centre, minimum image; of the two senses the one with z >= 0) as (polar "
            "angle from the z axis in [0, pi/2], azimuth from the x axis in [0, 2 pi))"}),
 )
+#: The sample datasets of a run's groups, in the order they are written.
+_SETS = (("particles", _PARTICLE_SETS), ("pairs", _PAIR_SETS))
 #: Particle attributes of the other dimension, absent from a file: read back as these (NaN).
 _ABSENT = {"psi6": complex(math.nan, 0.0), "q6_i": math.nan}
 #: Pair datasets that files of granopack before 2026-12 lack: read back as NaN (attribute -> row width).
@@ -226,6 +228,10 @@ _CHUNK_MIN = 256
 #: raises from its destructors and can crash the process, so a frame that may not fit is refused
 #: before it is written.
 _SPARE_BYTES = 1 << 21
+#: Bytes of samples the writer gathers before it appends them (one resize and one write per
+#: dataset for the batch rather than per frame: a 10⁴-disk frame holds 2.7 MB); a frame this
+#: large is written alone as it comes, so the memory it takes stays bounded.
+_BATCH_BYTES = 1 << 24
 
 
 @dataclass
@@ -238,6 +244,8 @@ class _RunGroup:
     n_frames: int = 0
     names: dict = field(default_factory=dict)
     datasets: dict = field(default_factory=dict)  # (group, name) -> its h5py dataset
+    pending: list = field(default_factory=list)  # (FrameInfo, sample arrays) of the frames not written yet
+    pending_bytes: int = 0
 
 
 class AnalysisWriter:
@@ -258,6 +266,7 @@ class AnalysisWriter:
         self._runs: list[_RunGroup] = []
         self._units: set = set()
         self._k = self._p = 0
+        self._attr_types: dict = {}  # (name, dtype, shape) -> the HDF5 name, type and space of a frame attribute
         self.spool: str | None = None  # a folder for the workers' frames (stream_analysis)
         h5.attrs["format"] = FORMAT
         h5.attrs["granopack_version"] = __version__
@@ -266,7 +275,12 @@ class AnalysisWriter:
         h5.create_group("runs")
 
     def add(self, stats: FrameStats) -> None:
-        """Append one frame's samples (frames of one dimension; a new run when its file changes)."""
+        """Append one frame's samples (frames of one dimension; a new run when its file changes).
+
+        The frame is gathered with the frames before it and written with them once they hold
+        :data:`_BATCH_BYTES` of samples (a frame that large alone, at once), when its run ends,
+        or at :meth:`stats` / :meth:`finish`: what the file holds in the end does not depend on
+        the batches."""
         if self._frames and stats.dim != self._frames[0].box.dim:
             raise InputError(f"{stats.source.where()}a {stats.dim}D frame pooled with {self._frames[0].box.dim}D "
                              "ones; expected frames of one dimension")
@@ -274,58 +288,96 @@ class AnalysisWriter:
             self._h5.attrs["schema_version"] = SCHEMA_VERSION_2D if stats.dim == 2 else SCHEMA_VERSION
             self._h5.attrs["dim"] = stats.dim
         if not self._frames or stats.source.file != self._frames[-1].source.file:
+            self._flush()
             self._runs.append(self._new_run(stats))
         run, dim = self._runs[-1], stats.dim
+        samples = [getattr(stats, _FRAME_ATTR.get(attr, attr)) for _, sets in _SETS
+                   for _, attr, _, desc in sets if dim in desc]
+        nbytes = sum(a.nbytes for a in samples)
+        if run.pending and run.pending_bytes + nbytes > _BATCH_BYTES:
+            self._flush()
         k1, p1 = self._k + stats.phi.size, self._p + stats.gaps.size
-        appended = [(group, fname, kind, desc[dim], rows, getattr(stats, _FRAME_ATTR.get(attr, attr)))
-                    for group, sets, rows in (("particles", _PARTICLE_SETS, self._k - run.particles),
-                                              ("pairs", _PAIR_SETS, self._p - run.pairs))
-                    for fname, attr, kind, desc in sets if dim in desc]
-        self._check_space(stats, sum(data.nbytes for *_, data in appended))
-        try:
-            for group, fname, kind, description, rows, data in appended:
-                if (group, fname) not in run.datasets:
-                    run.datasets[group, fname] = self._created(run.group[group], fname, data, kind, description,
-                                                               stats.source.length_unit)
-                if data.shape[0]:
-                    ds = run.datasets[group, fname]
-                    ds.resize(rows + data.shape[0], axis=0)
-                    ds[rows:] = data
-        except (OSError, RuntimeError) as exc:  # HDF5 refused a write
-            raise InputError(f"cannot write {self._name or 'the analysis file'}: {exc}") from None
         info = FrameInfo(source=stats.source, timestep=stats.timestep, box=stats.box, n_atoms=stats.n_atoms,
                          n_empty=stats.n_empty, r_small=stats.r_small, phi_global=stats.phi_global,
                          particles=(self._k, k1), pairs=(self._p, p1))
-        fg = run.group["frames"].create_group(_frame_group_name(run.n_frames, stats.source, run.names))
-        fg.attrs["index"] = run.n_frames
-        fg.attrs["phi_global"] = info.phi_global
-        fg.attrs["frame"] = -1 if info.source.frame is None else int(info.source.frame)
-        fg.attrs["timestep"] = -1 if info.timestep is None else int(info.timestep)
-        fg.attrs["has_timestep"] = info.timestep is not None
-        fg.attrs["line"] = int(info.source.line or 0)
-        fg.attrs["n_atoms"] = info.n_atoms
-        fg.attrs["n_empty"] = info.n_empty
-        fg.attrs["r_small"] = info.r_small
-        fg.attrs["box_lo"] = np.asarray(info.box.lo)
-        fg.attrs["box_hi"] = np.asarray(info.box.hi)
-        fg.attrs["box_periodic"] = np.asarray(info.box.periodic)
-        fg.attrs["box_tilt"] = np.asarray(info.box.tilt, dtype=np.float64)
-        fg.attrs["particles"] = np.array(info.particles, np.int64) - run.particles
-        fg.attrs["pairs"] = np.array(info.pairs, np.int64) - run.pairs
-        run.n_frames += 1
-        run.group.attrs["n_frames"] = run.n_frames
+        run.pending.append((info, samples))
+        run.pending_bytes += nbytes
         self._frames.append(info)
         self._units.add(stats.source.length_unit)
         self._k, self._p = k1, p1
+        if run.pending_bytes >= _BATCH_BYTES:
+            self._flush()
 
-    def _check_space(self, stats: FrameStats, nbytes: int) -> None:
-        """Refuse a frame of `nbytes` bytes of samples that the file's disk may not hold (one line)."""
+    def _flush(self) -> None:
+        """Write the frames gathered in the current run: one resize and one write per dataset, then
+        their frame groups."""
+        if not self._runs or not self._runs[-1].pending:
+            return
+        run = self._runs[-1]
+        pending, nbytes = run.pending, run.pending_bytes
+        run.pending, run.pending_bytes = [], 0
+        first, last = pending[0][0], pending[-1][0]
+        self._check_space(last.source, nbytes, len(pending))
+        dim = first.box.dim
+        starts = {"particles": first.particles[0] - run.particles, "pairs": first.pairs[0] - run.pairs}
+        try:
+            j = 0
+            for group, sets in _SETS:
+                for fname, _, kind, desc in sets:
+                    if dim not in desc:
+                        continue
+                    parts = [samples[j] for _, samples in pending]
+                    j += 1
+                    if (group, fname) not in run.datasets:
+                        run.datasets[group, fname] = self._created(run.group[group], fname, parts[0], kind,
+                                                                   desc[dim], first.source.length_unit)
+                    _append(run.datasets[group, fname], starts[group], parts)
+            for info, _ in pending:
+                self._frame_group(run, info)
+        except (OSError, RuntimeError) as exc:  # HDF5 refused a write
+            raise InputError(f"cannot write {self._name or 'the analysis file'}: {exc}") from None
+        run.group.attrs["n_frames"] = run.n_frames
+
+    def _frame_group(self, run: _RunGroup, info: FrameInfo) -> None:
+        """The frame group of `info`, the run's next frame (docs/hdf5.md)."""
+        fg = run.group["frames"].create_group(_frame_group_name(run.n_frames, info.source, run.names))
+        self._attributes(fg, {
+            "index": run.n_frames, "phi_global": info.phi_global,
+            "frame": -1 if info.source.frame is None else int(info.source.frame),
+            "timestep": -1 if info.timestep is None else int(info.timestep),
+            "has_timestep": info.timestep is not None, "line": int(info.source.line or 0),
+            "n_atoms": info.n_atoms, "n_empty": info.n_empty, "r_small": info.r_small,
+            "box_lo": info.box.lo, "box_hi": info.box.hi, "box_periodic": info.box.periodic,
+            "box_tilt": np.asarray(info.box.tilt, dtype=np.float64),
+            "particles": np.array(info.particles, np.int64) - run.particles,
+            "pairs": np.array(info.pairs, np.int64) - run.pairs})
+        run.n_frames += 1
+
+    def _attributes(self, group, values: dict) -> None:
+        """Set the attributes `values` (numbers, bools, NumPy arrays) of a new `group`: the
+        attributes ``group.attrs[name] = value`` makes, through h5py's low-level calls with the
+        types and shapes made once per writer (half the time of ``attrs``)."""
+        from h5py import h5a, h5s, h5t
+
+        for name, value in values.items():
+            a = np.asarray(value)
+            key = (name, a.dtype, a.shape)
+            if key not in self._attr_types:
+                self._attr_types[key] = (name.encode(), h5t.py_create(a.dtype, logical=True),
+                                         h5s.create_simple(a.shape) if a.shape else h5s.create(h5s.SCALAR))
+            bname, htype, space = self._attr_types[key]
+            h5a.create(group.id, bname, htype, space).write(np.ascontiguousarray(a))
+
+    def _check_space(self, source: Provenance, nbytes: int, frames: int) -> None:
+        """Refuse `frames` frames of `nbytes` bytes of samples, the last one read at `source`, that
+        the file's disk may not hold (one line)."""
         if self._name is None:
             return
         disk = os.statvfs(os.path.dirname(os.path.abspath(self._h5.filename)))
         free, need = disk.f_bavail * disk.f_frsize, 2 * nbytes + _SPARE_BYTES
         if free < need:
-            raise InputError(f"cannot write {self._name}: No space left on device ({stats.source.where()}its "
+            which = "its" if frames == 1 else f"the samples of {frames} frames up to it,"
+            raise InputError(f"cannot write {self._name}: No space left on device ({source.where()}{which} "
                              f"samples need about {need / 2**20:.1f} MiB, {free / 2**20:.1f} MiB are free)")
 
     def _new_run(self, stats: FrameStats) -> _RunGroup:
@@ -369,6 +421,7 @@ class AnalysisWriter:
         InputError
             If no frame was added ("no frames to pool").
         """
+        self._flush()
         return StreamedStats(self._frames, self._read, length_unit=self.length_unit, chunk=chunk)
 
     def _read(self, attr: str, start: int, stop: int) -> np.ndarray:
@@ -393,7 +446,9 @@ class AnalysisWriter:
         return parts[0] if len(parts) == 1 else np.concatenate(parts)
 
     def finish(self, summary: dict) -> None:
-        """Write the summary (the keys of ``SUMMARY_KEYS``, with the caller's settings), r_S and the length unit."""
+        """Write the frames not written yet, then the summary (the keys of ``SUMMARY_KEYS``, with the
+        caller's settings), r_S and the length unit."""
+        self._flush()
         group = self._h5.create_group("summary")
         for key, value in summary.items():
             for name, v in (value.items() if isinstance(value, dict) else [(None, value)]):
@@ -402,11 +457,30 @@ class AnalysisWriter:
         group.attrs["length_unit"] = self.length_unit or UNKNOWN_UNIT
 
 
+def _append(ds, start: int, parts) -> None:
+    """Write the arrays `parts` (rows of `ds`'s row shape) one after the other from row `start`
+    of the growing dataset `ds`, grown once to hold them: h5py's low-level calls, one selection
+    per part, no copy of the parts joined."""
+    from h5py import h5s
+
+    end = start + sum(p.shape[0] for p in parts)
+    if end == start:
+        return
+    ds.id.set_extent((end, *ds.shape[1:]))
+    space = ds.id.get_space()
+    for p in parts:
+        if p.shape[0]:
+            p = np.ascontiguousarray(p)
+            space.select_hyperslab((start,) + (0,) * (p.ndim - 1), p.shape)
+            ds.id.write(h5s.create_simple(p.shape), space, p)
+            start += p.shape[0]
+
+
 #: FrameStats' names of the PooledStats attributes that differ.
 _FRAME_ATTR = {"phi_ids": "ids", "phi_types": "types", "phi_radii": "radii"}
 #: Per dimension and group, PooledStats attribute -> the name of its dataset in a run's group.
 _DATASETS = {dim: {group: {attr: fname for fname, attr, _, desc in sets if dim in desc}
-                   for group, sets in (("particles", _PARTICLE_SETS), ("pairs", _PAIR_SETS))} for dim in (2, 3)}
+                   for group, sets in _SETS} for dim in (2, 3)}
 
 
 @contextlib.contextmanager
@@ -518,7 +592,7 @@ def _analysis_in(h5, name: str) -> Analysis:
             runs.append(Run(file=src_file or "", sha256=_str(g.attrs["source_sha256"]) or None,
                             size=None if int(g.attrs["source_bytes"]) < 0 else int(g.attrs["source_bytes"]),
                             format=fmt))
-            for group, sets in (("particles", _PARTICLE_SETS), ("pairs", _PAIR_SETS)):
+            for group, sets in _SETS:
                 for fname, attr, _, desc in sets:
                     if dim not in desc:
                         continue
