@@ -1795,14 +1795,23 @@ _NARROWED = ("ids", "types", "neighbours", "gap_ids", "gap_types")
 _UNUSED = {2: "q6_i", 3: "psi6"}
 
 
+#: Bytes of samples above which a worker given a spool folder saves a frame's samples there
+#: rather than sending them through the pool's pipe: a large frame (10⁶ disks: 270 MB) then has
+#: no pickled copy on either side; a small one (10⁴ disks: 2.7 MB) costs the parent less through
+#: the pipe than fourteen files mapped, read and unmapped.
+SPOOL_BYTES = 1 << 23
+
+
 def _measure_task(args):
     """A worker's frame: read it (a Deferred) if the parent did not, measure it, and send the
-    result compactly (:func:`_packed`), or with a `spool` folder its samples saved there
-    (:func:`_spooled`)."""
+    result compactly (:func:`_packed`), or with a `spool` folder and more than
+    :data:`SPOOL_BYTES` of samples, saved there (:func:`_spooled`)."""
     item, region, allow_overlaps, spool = args
     packing = item.load() if isinstance(item, Deferred) else item
     stats = measure(packing, region=region, allow_overlaps=allow_overlaps)
-    return _packed(stats) if spool is None else _spooled(stats, spool)
+    if spool is not None and sum(getattr(stats, name).nbytes for name in _SAMPLES) > SPOOL_BYTES:
+        return _spooled(stats, spool)
+    return _packed(stats)
 
 
 #: The sample arrays of a FrameStats (what :func:`_spooled` saves).
@@ -1824,6 +1833,12 @@ def _spooled(stats: FrameStats, folder: str) -> FrameStats:
         np.save(paths[name], getattr(stats, name))
     os.unlink(base)
     return replace(stats, **paths)
+
+
+def _received(stats: FrameStats) -> FrameStats:
+    """The FrameStats a worker sent (:func:`_measure_task`), as :func:`measure` returned it:
+    :func:`_unspooled` if it came as files, else :func:`_unpacked`."""
+    return _unspooled(stats) if isinstance(stats.phi, str) else _unpacked(stats)
 
 
 def _unspooled(stats: FrameStats) -> FrameStats:
@@ -1862,9 +1877,10 @@ def measure_many(packings: Iterable[Packing], *, region: Region | None = None, j
     """:func:`measure` each packing, in order, with `jobs` worker processes (`region` and
     `allow_overlaps` as :func:`measure` takes them).
 
-    With a `spool` folder, the workers save each frame's samples there (``.npy`` files, removed
-    as soon as this process has mapped them) instead of pickling them back: the FrameStats
-    yielded then hold read-only memory maps, and neither side holds a pickled copy of a frame.
+    With a `spool` folder, the workers save the samples of each frame larger than
+    :data:`SPOOL_BYTES` there (``.npy`` files, removed as soon as this process has mapped them)
+    instead of pickling them back: the FrameStats of such a frame then holds read-only memory
+    maps, and neither side holds a pickled copy of it.
 
     Packings are read lazily and at most ``jobs + 1`` frames are in flight (each worker busy, one
     frame queued; a result waiting for an earlier frame is held by this process), so memory stays
@@ -1895,9 +1911,8 @@ def measure_many(packings: Iterable[Packing], *, region: Region | None = None, j
 
 def _measured(packings, region, jobs: int, allow_overlaps: bool, spool: str | None) -> Iterator[FrameStats]:
     """The FrameStats of `packings` (Packings or Deferreds), in order, measured here (`jobs` 1)
-    or by `jobs` worker processes, at most ``jobs + 1`` frames in flight, sent back through
-    files in `spool` if given (their arrays then memory-mapped)."""
-    back = _unpacked if spool is None else _unspooled
+    or by `jobs` worker processes, at most ``jobs + 1`` frames in flight, the large ones sent
+    back through files in `spool` if given (their arrays then memory-mapped)."""
     if jobs == 1:
         for p in packings:
             packing = p.load() if isinstance(p, Deferred) else p
@@ -1912,9 +1927,9 @@ def _measured(packings, region, jobs: int, allow_overlaps: bool, spool: str | No
             for p in packings:
                 pending.append(executor.submit(_measure_task, (p, region, allow_overlaps, spool)))
                 while len(pending) > jobs:
-                    yield back(pending.popleft().result())
+                    yield _received(pending.popleft().result())
             while pending:
-                yield back(pending.popleft().result())
+                yield _received(pending.popleft().result())
         finally:
             for fut in pending:
                 fut.cancel()
@@ -1962,8 +1977,9 @@ def analyze_into(add, packings: Iterable[Packing], *, region: Region | None = No
     ``add(stats)`` as it comes, in order (``granopack analyze``: ``store.AnalysisWriter.add``,
     which appends it to the HDF5 file; then ``writer.stats()`` is the pooled analysis).
 
-    Parameters as :func:`analyze`, and `spool` as :func:`measure_many` (``add`` must not keep
-    the arrays of the FrameStats it is given, memory maps); warns as :func:`analyze` does
+    Parameters as :func:`analyze`, and `spool` as :func:`measure_many` (``add`` must keep the
+    arrays of the FrameStats it is given, memory maps of a large frame, no longer than a bounded
+    number of bytes: ``AnalysisWriter`` gathers at most 16 MiB); warns as :func:`analyze` does
     (:class:`OverlapWarning`, once).
     """
     above = counted = 0
