@@ -250,17 +250,20 @@ class _RunGroup:
 
 class AnalysisWriter:
     """An analysis file written frame by frame (the layout of docs/hdf5.md): each frame's samples
-    are appended to its run's datasets as it comes, so nothing of a frame stays in memory.
+    are appended to its run's datasets in batches of `batch_bytes` (default :data:`_BATCH_BYTES`,
+    16 MiB; a larger frame alone, as it comes), so that no more than a batch stays in memory.
 
     Use :func:`stream_analysis`, or give an open, empty ``h5py.File``; call :meth:`add` for
     each frame in analysis order, then :meth:`stats` for the statistics read back from the file
     and :meth:`finish` with the summary. Datasets are chunked (:data:`_CHUNK_ROWS` rows: a chunk
     of the widest fits HDF5's default chunk cache of 1 MB, so appending rewrites no chunk) and
-    hold the numbers of the pooled frames, bit for bit.
+    hold the numbers of the pooled frames, bit for bit, whatever the batches.
     """
 
-    def __init__(self, h5, params_json: str = "{}", hashes: dict | None = None, *, name: str | None = None):
+    def __init__(self, h5, params_json: str = "{}", hashes: dict | None = None, *, name: str | None = None,
+                 batch_bytes: int = _BATCH_BYTES):
         self._h5, self._hashes = h5, dict(hashes or {})
+        self._batch = batch_bytes
         self._name = name  # the file as messages name it; None: an in-memory file, no space to check
         self._frames: list[FrameInfo] = []
         self._runs: list[_RunGroup] = []
@@ -278,7 +281,7 @@ class AnalysisWriter:
         """Append one frame's samples (frames of one dimension; a new run when its file changes).
 
         The frame is gathered with the frames before it and written with them once they hold
-        :data:`_BATCH_BYTES` of samples (a frame that large alone, at once), when its run ends,
+        `batch_bytes` (default :data:`_BATCH_BYTES`) of samples (a frame that large alone, at once), when its run ends,
         or at :meth:`stats` / :meth:`finish`: what the file holds in the end does not depend on
         the batches."""
         if self._frames and stats.dim != self._frames[0].box.dim:
@@ -294,7 +297,7 @@ class AnalysisWriter:
         samples = [getattr(stats, _FRAME_ATTR.get(attr, attr)) for _, sets in _SETS
                    for _, attr, _, desc in sets if dim in desc]
         nbytes = sum(a.nbytes for a in samples)
-        if run.pending and run.pending_bytes + nbytes > _BATCH_BYTES:
+        if run.pending and run.pending_bytes + nbytes > self._batch:
             self._flush()
         k1, p1 = self._k + stats.phi.size, self._p + stats.gaps.size
         info = FrameInfo(source=stats.source, timestep=stats.timestep, box=stats.box, n_atoms=stats.n_atoms,
@@ -305,7 +308,7 @@ class AnalysisWriter:
         self._frames.append(info)
         self._units.add(stats.source.length_unit)
         self._k, self._p = k1, p1
-        if run.pending_bytes >= _BATCH_BYTES:
+        if run.pending_bytes >= self._batch:
             self._flush()
 
     def _flush(self) -> None:
