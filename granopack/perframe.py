@@ -58,10 +58,10 @@ def frame_rows(pooled: PooledStats | StreamedStats) -> list[dict]:
     """
     rows = []
     for k, info in enumerate(pooled.frames):
-        f = pooled.frame(k)
+        phi, mean, var = pooled.frame_phi(k)
         rows.append({"file": info.source.file, "frame": info.source.frame, "timestep": info.timestep,
-                     "phi_mean": f.phi_mean, "phi_var": f.phi_var, "phi_global": f.phi_global,
-                     "n_particles": f.n_counted})
+                     "phi_mean": mean, "phi_var": var, "phi_global": info.phi_global,
+                     "n_particles": int(phi.size)})
     return rows
 
 
@@ -89,12 +89,12 @@ def pooling_warnings(pooled: PooledStats | StreamedStats) -> list[str]:
     if n < 2:
         return []
     lattice, means, errors = [], [], []
-    for k in range(n):  # one frame's samples at a time
-        f = pooled.frame(k)
-        lattice.append(_is_lattice(f.phi))
-        means.append(f.phi_mean)
-        if f.n_counted >= 2:
-            errors.append(math.sqrt(f.phi_var / f.n_counted))
+    for k in range(n):  # one frame's phi_i at a time
+        phi, mean, var = pooled.frame_phi(k)
+        lattice.append(_is_lattice(phi))
+        means.append(mean)
+        if phi.size >= 2:
+            errors.append(math.sqrt(var / phi.size))
     means = np.array(means)
     out = []
     if any(lattice) and not all(lattice):

@@ -1200,6 +1200,13 @@ class _OfFrames:
         """r_S: the smallest radius of all particles of all frames (length unit)."""
         return min((f.r_small for f in self.frames), default=math.nan)
 
+    def frame_phi(self, k: int) -> tuple[np.ndarray, float, float]:
+        """The k-th frame's φ_i alone ((K_k,) float64, its counted particles) with their mean and
+        population variance: ``frame(k).phi``, ``.phi_mean``, ``.phi_var`` bit for bit, without
+        reading the frame's other samples (the per-frame series, the pooling warnings)."""
+        phi = self._rows("phi", *self.frames[k].particles)
+        return phi, _mean(phi), _var(phi)
+
 
 @dataclass(frozen=True, eq=False)
 class PooledStats(_OfFrames, _Moments):
@@ -1341,6 +1348,9 @@ class PooledStats(_OfFrames, _Moments):
             parts[f"{a}-{b}"] = (lo == a) & (hi == b)
         return _histogram(s, bins, range, parts)
 
+    def _rows(self, name: str, start: int, stop: int) -> np.ndarray:
+        return getattr(self, name)[start:stop]
+
     def frame(self, k: int) -> FrameStats:
         """The samples of the k-th pooled frame as a :class:`FrameStats`."""
         info = self.frames[k]
@@ -1479,6 +1489,9 @@ class StreamedStats(_OfFrames, _Summary):
     def n_pairs(self) -> int:
         """Number of gap samples."""
         return self.frames[-1].pairs[1]
+
+    def _rows(self, name: str, start: int, stop: int) -> np.ndarray:
+        return self._read(name, start, stop)
 
     def frame(self, k: int) -> FrameStats:
         """The samples of the k-th frame as a :class:`FrameStats` (read now)."""

@@ -92,3 +92,13 @@ def test_quantiles_by_radix_selection_are_numpys(seed):
         ranks = rng.integers(0, n, 5)
         stats = _order_statistics(chunks, n, ranks, limit=limit)
         assert [stats[r] for r in ranks] == np.sort(x)[ranks].tolist()
+
+
+def test_a_frames_phi_read_alone_is_the_frames():
+    pooled = pool(frames_2d(3, region=parse_region("centres=0.5")))
+    for stats in (pooled, streamed(pooled, 64)):
+        for k in range(3):
+            phi, mean, var = stats.frame_phi(k)
+            f = pooled.frame(k)
+            assert phi.tobytes() == f.phi.tobytes() and phi.size == f.n_counted > 0
+            assert same_bits(mean, f.phi_mean) and same_bits(var, f.phi_var)
