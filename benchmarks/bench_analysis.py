@@ -9,8 +9,10 @@ of the dump, the Laguerre tessellation, the statistics of `stats.measure` beyond
 tessellation: wall and CPU time, so that the parts add up) and the reading rate in atoms/s, then
 particle-frames per second of `stats.analyze` with 1 and 2 worker processes run side by side
 (median of the repeats; with 2 jobs the workers read their own frames: `deferred=True`), their
-speed-up (the figure to read on a loaded machine) and the CPU time of this process and its
-workers, and the time of the pooled summary. Targets: >= 1e6 particle-frames/s with 2 jobs,
+speed-up (the figure to read on an idle machine) and the CPU time of this process and its
+workers, the same streamed to an HDF5 file as `granopack analyze -o` does (`analyze_into` into
+`store.AnalysisWriter`; the parent's CPU per frame is what it takes from the workers' two
+cores), and the time of the pooled summary. Targets: >= 1e6 particle-frames/s with 2 jobs,
 speed-up >= 1.8, reading >= 5e6 atoms/s.
 
 Memory (`--memory`): runs the console script `granopack analyze DUMP --jobs 2 -o OUT.h5` on a
@@ -103,11 +105,12 @@ def throughput(repeats: int) -> None:
                 parent[jobs].append((time.process_time() - own) / FRAMES)
                 assert result.n_frames == FRAMES
                 # granopack analyze's way: samples to an HDF5 file frame by frame, through the spool folder
-                t, own = time.perf_counter(), time.process_time()
+                t, c, own = time.perf_counter(), _cpu(), time.process_time()
                 with stream_analysis(Path(tmp) / "out.h5") as writer:
                     analyze_into(writer.add, read_packings(path, deferred=jobs > 1), jobs=jobs, spool=writer.spool)
                     writer.finish({})
-                streamed[jobs].append((FRAMES * N / (time.perf_counter() - t), (time.process_time() - own) / FRAMES))
+                streamed[jobs].append((FRAMES * N / (time.perf_counter() - t), (time.process_time() - own) / FRAMES,
+                                       (_cpu() - c) / FRAMES))
         t = time.perf_counter()
         want = result.summary()
         t_summary = time.perf_counter() - t
@@ -119,7 +122,7 @@ def throughput(repeats: int) -> None:
             t_streamed = time.perf_counter() - t
             writer.finish(want)
     rate = {j: statistics.median(r) for j, r in rates.items()}
-    srate = {j: statistics.median(r for r, _ in v) for j, v in streamed.items()}
+    srate = {j: statistics.median(r for r, *_ in v) for j, v in streamed.items()}
     print(f"load average {load} -> {open('/proc/loadavg').read().split()[0]} (2 cores)")
     print(f"one frame of 10^4 disks, wall (CPU) ms: read {t_read * 1e3:.2f} ({c_read * 1e3:.2f}), "
           f"tessellation {t_tess * 1e3:.1f} ({c_tess * 1e3:.1f}), statistics {t_stats * 1e3:.1f} ({c_stats * 1e3:.1f})")
@@ -131,8 +134,10 @@ def throughput(repeats: int) -> None:
           f"{statistics.median(parent[2]) * 1e3:.1f} ms")
     print(f"streamed to HDF5 (analyze -o's way), particle-frames/s: 1 job {srate[1]:.3g}, 2 jobs {srate[2]:.3g}, "
           f"speed-up {srate[2] / srate[1]:.2f}; parent's own CPU per frame 1 job "
-          f"{statistics.median(c for _, c in streamed[1]) * 1e3:.1f} ms, 2 jobs "
-          f"{statistics.median(c for _, c in streamed[2]) * 1e3:.1f} ms")
+          f"{statistics.median(c for _, c, _ in streamed[1]) * 1e3:.1f} ms, 2 jobs "
+          f"{statistics.median(c for _, c, _ in streamed[2]) * 1e3:.1f} ms; CPU per frame (all processes) 1 job "
+          f"{statistics.median(c for *_, c in streamed[1]) * 1e3:.1f} ms, 2 jobs "
+          f"{statistics.median(c for *_, c in streamed[2]) * 1e3:.1f} ms")
     print(f"summary of the {FRAMES} pooled frames: {t_summary:.2f} s in memory, {t_streamed:.2f} s streamed from the file")
 
 
