@@ -17,21 +17,14 @@ from granopack.io.packing import Provenance
 from granopack.stats import SPOOL_BYTES, _SAMPLES, _measure_task, _received, measure, pool
 from granopack.store import AnalysisWriter, read_analysis
 from granopack.synthetic import bidisperse_disks, jittered_spheres
+from test_stats_streamed import frames_2d
 
 
-def frames_of(n_frames, *, n=300, files=("a.dump",), seed=1):
-    """Measured frames of a moving packing, the k-th read from ``files[k % len(files)]``."""
-    pos, rad, box = bidisperse_disks(n, 0.8, seed=seed, relax_iterations=10)
-    rng = np.random.default_rng(seed)
-    types = np.where(rad > rad.min(), 1, 2)
-    out = []
-    for k in range(n_frames):
-        p = box.wrap(pos + rng.normal(scale=0.02, size=pos.shape))
-        packing = from_arrays(p, rad, box, types, timestep=100 * k)
-        out.append(measure(replace(packing, source=Provenance(
-            file=files[k % len(files)], format="lammps", frame=k // len(files), timestep=100 * k, line=1 + 9 * k,
-            length_unit="um"))))
-    return out
+def frames_of(n_frames, *, files=("a.dump",)):
+    """Measured frames of a moving packing (300 disks), the k-th as read from ``files[k % len(files)]``."""
+    return [replace(f, timestep=100 * k, source=Provenance(
+        file=files[k % len(files)], format="lammps", frame=k // len(files), timestep=100 * k, line=1 + 9 * k,
+        length_unit="um")) for k, f in enumerate(frames_2d(n_frames, n=300, seed=1))]
 
 
 def written(path, frames, batch_bytes):
