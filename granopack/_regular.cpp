@@ -26,6 +26,7 @@
 #include <CGAL/Regular_triangulation_vertex_base_2.h>
 #include <CGAL/Triangulation_face_base_with_info_2.h>
 #include <CGAL/Triangulation_vertex_base_with_info_2.h>
+#include <CGAL/spatial_sort.h>
 
 #if defined(__GLIBC__)
 #include <malloc.h>
@@ -151,15 +152,42 @@ void faces_and_edges(RT& rt, std::int64_t n_primary, std::vector<I>& faces, std:
 constexpr std::int64_t TRIM_FROM = 1 << 16;
 #endif
 
-// Inserts the points rows[0..m) (0..m without rows) of xy, w into rt, vertex info = k.
+// A point to insert, k its number; and the traits that spatially sort them.
+struct Item {
+    double x, y, w;
+    std::int32_t k;
+};
+struct Item_traits {
+    using Point_2 = Item;
+    struct Compute_x_2 { double operator()(const Item& a) const { return a.x; } };
+    struct Compute_y_2 { double operator()(const Item& a) const { return a.y; } };
+    struct Less_x_2 { bool operator()(const Item& a, const Item& b) const { return a.x < b.x; } };
+    struct Less_y_2 { bool operator()(const Item& a, const Item& b) const { return a.y < b.y; } };
+    Compute_x_2 compute_x_2_object() const { return {}; }
+    Compute_y_2 compute_y_2_object() const { return {}; }
+    Less_x_2 less_x_2_object() const { return {}; }
+    Less_y_2 less_y_2_object() const { return {}; }
+};
+
+// Inserts the points rows[0..m) (0..m without rows) of xy, w into rt, vertex info = k: CGAL's
+// range insert (a biased randomised insertion order along a Hilbert curve, each point located
+// from the last one's face), with the Hilbert curve cut at the middle of each box rather than
+// at the median point (no selection pass).
 void triangulate(RT& rt, const double* xy, const double* w, const std::int64_t* rows, std::int64_t m) {
-    std::vector<std::pair<WP, std::int32_t>> points;
-    points.reserve(static_cast<size_t>(m));
+    std::vector<Item> points(static_cast<size_t>(m));
     for (std::int64_t k = 0; k < m; ++k) {
         const auto r = rows ? rows[k] : k;
-        points.emplace_back(WP(P(xy[2 * r], xy[2 * r + 1]), w[r]), static_cast<std::int32_t>(k));
+        points[k] = {xy[2 * r], xy[2 * r + 1], w[r], static_cast<std::int32_t>(k)};
     }
-    rt.insert(points.begin(), points.end());
+    CGAL::spatial_sort(points.begin(), points.end(), Item_traits(), CGAL::Hilbert_sort_middle_policy());
+    RT::Face_handle hint;
+    for (const auto& item : points) {
+        const auto v = rt.insert(WP(P(item.x, item.y), item.w), hint);
+        if (v != RT::Vertex_handle()) {  // not hidden at its insertion
+            v->info() = item.k;
+            hint = v->face();
+        }
+    }
 }
 
 // Points of the strip: row k of the strip is row rows[k] of the caller's arrays.
@@ -233,7 +261,8 @@ bool cells_of(const Points& p, const I* faces, std::int64_t n_faces, const I* ed
         out.v[e] = static_cast<std::int32_t>(v);
         const double* cf = &out.centres[2 * edges[4 * e + 2]];
         const double* cg = &out.centres[2 * edges[4 * e + 3]];
-        out.length[e] = std::hypot(cf[0] - cg[0], cf[1] - cg[1]);
+        const double sx = cf[0] - cg[0], sy = cf[1] - cg[1];
+        out.length[e] = std::sqrt(sx * sx + sy * sy);
         if (u < n) ++count[u + 1];
         if (v < n) ++count[v + 1];
     }
@@ -244,8 +273,8 @@ bool cells_of(const Points& p, const I* faces, std::int64_t n_faces, const I* ed
     for (std::int64_t e = 0; e < n_edges; ++e) {
         const std::int32_t u = out.u[e], v = out.v[e];
         const double dx = p.x(v) - p.x(u), dy = p.y(v) - p.y(u);
-        const double dist = std::hypot(dx, dy);
-        const double h_u = ((dist * dist + p.weight(u)) - p.weight(v)) / (2.0 * dist);  // u -> power line
+        const double d2 = dx * dx + dy * dy, dist = std::sqrt(d2);
+        const double h_u = ((d2 + p.weight(u)) - p.weight(v)) / (2.0 * dist);  // u -> power line
         if (u < n) { nb[at[u]] = v; part[at[u]++] = 0.5 * out.length[e] * h_u; }
         if (v < n) { nb[at[v]] = u; part[at[v]++] = 0.5 * out.length[e] * (dist - h_u); }
     }
@@ -485,7 +514,8 @@ py::tuple sorted_pairs(py::list parts, std::int64_t n, int threads) {
 
 // granopack.tessellation._gaps of an orthogonal box, in `threads` threads: for each pair (i, j),
 // the minimum-image centre distance minus both radii, with the same operations as
-// Box.minimum_image (d -= L rint(d / L), as np.round, on the axes of period L > 0) and np.hypot.
+// Box.minimum_image (d -= L rint(d / L), as np.round, on the axes of period L > 0) and
+// sqrt(dx^2 + dy^2).
 py::array_t<double> gaps(Doubles positions, Doubles radii, Int64s pairs, py::tuple periods, int threads) {
     check_points(positions, radii);
     if (pairs.ndim() != 2 || pairs.shape(1) != 2) throw std::invalid_argument("pairs must have shape (m, 2)");
@@ -505,7 +535,7 @@ py::array_t<double> gaps(Doubles positions, Doubles radii, Int64s pairs, py::tup
                 double d[2] = {xy[2 * b] - xy[2 * a], xy[2 * b + 1] - xy[2 * a + 1]};
                 for (int axis = 0; axis < 2; ++axis)
                     if (period[axis] > 0) d[axis] -= period[axis] * std::rint(d[axis] / period[axis]);
-                gap[k] = (std::hypot(d[0], d[1]) - r[a]) - r[b];
+                gap[k] = (std::sqrt(d[0] * d[0] + d[1] * d[1]) - r[a]) - r[b];
             }
         });
     }

@@ -511,10 +511,11 @@ def _cells(xy, w, faces, edges, n, lo, hi, r_max):
     swap = _lower(xy, edges[:, 1], edges[:, 0])
     u, v = np.where(swap, edges[:, 1], edges[:, 0]), np.where(swap, edges[:, 0], edges[:, 1])
     seg = centres[edges[:, 2]] - centres[edges[:, 3]]
-    length = np.hypot(seg[:, 0], seg[:, 1])
+    length = np.sqrt(seg[:, 0] * seg[:, 0] + seg[:, 1] * seg[:, 1])
     d = xy[v] - xy[u]
-    dist = np.hypot(d[:, 0], d[:, 1])
-    h_u = (dist * dist + w[u] - w[v]) / (2.0 * dist)  # signed distance u -> power line
+    d2 = d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]
+    dist = np.sqrt(d2)
+    h_u = (d2 + w[u] - w[v]) / (2.0 * dist)  # signed distance u -> power line
     owner, other = np.concatenate((u, v)), np.concatenate((v, u))
     part = np.concatenate((0.5 * length * h_u, 0.5 * length * (dist - h_u)))
     mine = owner < n
@@ -551,14 +552,14 @@ def _strip_pairs(src, mirrored, u, v, length, n_primary, min_length):
 def _gaps(pos: np.ndarray, rad: np.ndarray, box: Box, i: np.ndarray, j: np.ndarray) -> np.ndarray:
     """(M,) edge-to-edge (3D: surface-to-surface) distance of the particles i and j (M,): the
     minimum-image centre distance minus both radii (length unit), in chunks of :data:`_GAP_CHUNK`
-    pairs. In 2D the distance is ``np.hypot``, bit for bit ``granopack._regular.gaps`` of an
-    orthogonal box (this is its NumPy twin, and the path of a triclinic box); in 3D √(Σ Δ²)."""
+    pairs. The distance is √(Σ Δ²), summed axis by axis: in 2D bit for bit
+    ``granopack._regular.gaps`` of an orthogonal box (this is its NumPy twin, and the path of a
+    triclinic box)."""
     gaps = np.empty(i.size)
     for start in range(0, i.size, _GAP_CHUNK):
         a, b = i[start : start + _GAP_CHUNK], j[start : start + _GAP_CHUNK]
         delta = box.minimum_image(pos[b] - pos[a])
-        norm = np.hypot(delta[:, 0], delta[:, 1]) if delta.shape[1] == 2 else np.sqrt((delta * delta).sum(axis=1))
-        gaps[start : start + a.size] = norm - rad[a] - rad[b]
+        gaps[start : start + a.size] = np.sqrt((delta * delta).sum(axis=1)) - rad[a] - rad[b]
     return gaps
 
 
