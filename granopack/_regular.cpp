@@ -56,7 +56,7 @@ using P = K::Point_2;
 // permanent P = sum over rows of (dx^2 + dy^2 + |w - w_t|) (|minor products|), the computed
 // determinant is within 12 u P of the exact one (5 u from a lift, 4 u from a minor, 1 u from
 // their product, 2 u from the two sums); 36 u P is used. A permanent below 1e-150, NaN, or a
-// coordinate difference (square root of a weight difference) of 1e50 or more goes to the exact
+// coordinate difference of 1e50 or more, or a weight difference of 1e100 or more goes to the exact
 // predicate: below the first an underflow could matter, beyond the second an underflow's
 // absolute error (< 1e-323) could be multiplied by more than 1e100. The sign is CGAL's whenever
 // returned, so the triangulation is the same, face for face.
@@ -76,8 +76,9 @@ struct Filtered_power_side {
                             (qx * qx + qy * qy + std::fabs(qw)) * (std::fabs(c) + std::fabs(d)) +
                             (rx * rx + ry * ry + std::fabs(rw)) * (std::fabs(e) + std::fabs(f));
         const double far = std::max({std::fabs(px), std::fabs(py), std::fabs(qx), std::fabs(qy), std::fabs(rx),
-                                     std::fabs(ry), std::sqrt(std::max({std::fabs(pw), std::fabs(qw), std::fabs(rw)}))});
-        if (perm > 1e-150 && far < 1e50) {  // no underflow can matter, no overflow can happen
+                                     std::fabs(ry)});
+        const double heavy = std::max({std::fabs(pw), std::fabs(qw), std::fabs(rw)});
+        if (perm > 1e-150 && far < 1e50 && heavy < 1e100) {  // no underflow can matter, no overflow can happen
             const double bound = 4e-15 * perm;
             if (det > bound) return CGAL::ON_POSITIVE_SIDE;
             if (det < -bound) return CGAL::ON_NEGATIVE_SIDE;
@@ -124,6 +125,8 @@ py::array_t<T> to_array(std::vector<T>&& values, std::vector<py::ssize_t> shape)
 template <class I>
 void faces_and_edges(RT& rt, std::int64_t n_primary, std::vector<I>& faces, std::vector<I>& edges) {
     if (rt.dimension() != 2) return;
+    faces.reserve(3 * 2 * rt.number_of_vertices());  // at most 2 V faces, 3 V edges (Euler)
+    edges.reserve(4 * 3 * rt.number_of_vertices());
     I n_faces = 0;
     for (auto f = rt.all_faces_begin(); f != rt.all_faces_end(); ++f) {
         f->info() = -1;
@@ -395,6 +398,9 @@ py::object strip_cells(Doubles xy, Doubles weights, Int64s source, Bools mirrore
         ok = cells_of<std::int32_t>(p, faces.data(), static_cast<std::int64_t>(faces.size() / 3), edges.data(),
                                     static_cast<std::int64_t>(edges.size() / 4), n_primary, low, high, r_max, c);
         if (ok) {
+            pair_i.reserve(c.u.size());
+            pair_j.reserve(c.u.size());
+            pair_length.reserve(c.u.size());
             for (size_t e = 0; e < c.u.size(); ++e) {
                 if (!(c.length[e] > min_length) || lmir[c.u[e]] || lmir[c.v[e]]) continue;
                 const auto i = lsrc[c.u[e]], j = lsrc[c.v[e]];

@@ -78,6 +78,10 @@ PARALLEL_MIN = 100_000
 #: about ``workers`` triangulations of this size (CGAL's ~250 bytes per point) plus the result.
 STRIP_MAX = 150_000
 
+#: The first image margin: this many mean spacings plus this many largest radii (the margin
+#: self-check doubles it where it does not suffice).
+MARGIN_SPACINGS, MARGIN_RADII = 4.0, 2.0
+
 #: Gaps are computed this many pairs at a time ((M, 2) temporaries are large).
 _GAP_CHUNK = 1 << 18
 
@@ -236,7 +240,7 @@ def laguerre(
     spacing = math.sqrt(box.area / n)
     min_length = edge_tol * spacing
     r_max = float(rad.max())
-    margin = 4.0 * spacing + 2.0 * r_max
+    margin = MARGIN_SPACINGS * spacing + MARGIN_RADII * r_max
     limit = 4.0 * float(box.lengths.max()) + 8.0 * r_max + 4.0 * spacing
     low, high = _bounds(box)
     n_strips = workers * math.ceil(n / (STRIP_MAX * workers))  # as many per thread, of equal size
