@@ -79,8 +79,11 @@ PARALLEL_MIN = 100_000
 STRIP_MAX = 150_000
 
 #: The first image margin: this many mean spacings plus this many largest radii (the margin
-#: self-check doubles it where it does not suffice).
-MARGIN_SPACINGS, MARGIN_RADII = 4.0, 2.0
+#: self-check doubles it where it does not suffice). A face passes the check when its power
+#: circle, grown by r_max, stays inside the imaged region: 4 spacings + 1 r_max was never redone
+#: on packings or on a random gas of 10^4 to 10^6 disks (docs/performance.md); 2 r_max gave 14 %
+#: more images (2 169 against 1 905 for the benchmark's 10^4 disks) for nothing.
+MARGIN_SPACINGS, MARGIN_RADII = 4.0, 1.0
 
 #: Gaps are computed this many pairs at a time ((M, 2) temporaries are large).
 _GAP_CHUNK = 1 << 18

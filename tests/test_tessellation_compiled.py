@@ -108,3 +108,27 @@ def _polygon_bounds(t):
         if len(poly):
             low[i], high[i] = poly.min(axis=0), poly.max(axis=0)
     return low, high
+
+
+@pytest.mark.parametrize("phi, relax", [(0.3, 0), (0.8, 20)])
+def test_a_first_margin_too_small_is_grown_and_gives_bitwise_the_same_cells(monkeypatch, phi, relax):
+    pos, rad, box = bidisperse_disks(20_000, phi, seed=4, relax_iterations=relax)
+    monkeypatch.setattr(tessellation, "STRIP_MAX", 3_000)  # 8 strips on 2 threads
+    default = laguerre(pos, rad, box, workers=2)
+    strips = []  # per strip call: refused or not
+    strip_cells = tessellation._strip_cells
+    monkeypatch.setattr(tessellation, "MARGIN_SPACINGS", 0.25)
+    monkeypatch.setattr(tessellation, "MARGIN_RADII", 0.0)
+    monkeypatch.setattr(tessellation, "_strip_cells", lambda *args: _record(strips, strip_cells(*args)))
+    grown = laguerre(pos, rad, box, workers=2)
+    assert sum(strips) > 0 and len(strips) > 8  # some strips were refused and redone
+    for name in ("areas", "pairs", "edge_lengths", "gaps", "empty"):
+        a, b = getattr(default, name), getattr(grown, name)
+        assert a.tobytes() == b.tobytes(), name
+    assert abs(grown.areas.sum() / box.area - 1) < 1e-13
+
+
+def _record(refused, cells):
+    """`cells` of a strip, its refusal (None: the margin did not suffice) appended to `refused`."""
+    refused.append(cells is None)
+    return cells
