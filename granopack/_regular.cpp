@@ -26,6 +26,7 @@
 #include <CGAL/Regular_triangulation_vertex_base_2.h>
 #include <CGAL/Triangulation_face_base_with_info_2.h>
 #include <CGAL/Triangulation_vertex_base_with_info_2.h>
+#include <CGAL/spatial_sort.h>
 
 #if defined(__GLIBC__)
 #include <malloc.h>
@@ -55,7 +56,7 @@ using P = K::Point_2;
 // permanent P = sum over rows of (dx^2 + dy^2 + |w - w_t|) (|minor products|), the computed
 // determinant is within 12 u P of the exact one (5 u from a lift, 4 u from a minor, 1 u from
 // their product, 2 u from the two sums); 36 u P is used. A permanent below 1e-150, NaN, or a
-// coordinate difference (square root of a weight difference) of 1e50 or more goes to the exact
+// coordinate difference of 1e50 or more, or a weight difference of 1e100 or more goes to the exact
 // predicate: below the first an underflow could matter, beyond the second an underflow's
 // absolute error (< 1e-323) could be multiplied by more than 1e100. The sign is CGAL's whenever
 // returned, so the triangulation is the same, face for face.
@@ -75,8 +76,9 @@ struct Filtered_power_side {
                             (qx * qx + qy * qy + std::fabs(qw)) * (std::fabs(c) + std::fabs(d)) +
                             (rx * rx + ry * ry + std::fabs(rw)) * (std::fabs(e) + std::fabs(f));
         const double far = std::max({std::fabs(px), std::fabs(py), std::fabs(qx), std::fabs(qy), std::fabs(rx),
-                                     std::fabs(ry), std::sqrt(std::max({std::fabs(pw), std::fabs(qw), std::fabs(rw)}))});
-        if (perm > 1e-150 && far < 1e50) {  // no underflow can matter, no overflow can happen
+                                     std::fabs(ry)});
+        const double heavy = std::max({std::fabs(pw), std::fabs(qw), std::fabs(rw)});
+        if (perm > 1e-150 && far < 1e50 && heavy < 1e100) {  // no underflow can matter, no overflow can happen
             const double bound = 4e-15 * perm;
             if (det > bound) return CGAL::ON_POSITIVE_SIDE;
             if (det < -bound) return CGAL::ON_NEGATIVE_SIDE;
@@ -123,6 +125,8 @@ py::array_t<T> to_array(std::vector<T>&& values, std::vector<py::ssize_t> shape)
 template <class I>
 void faces_and_edges(RT& rt, std::int64_t n_primary, std::vector<I>& faces, std::vector<I>& edges) {
     if (rt.dimension() != 2) return;
+    faces.reserve(3 * 2 * rt.number_of_vertices());  // at most 2 V faces, 3 V edges (Euler)
+    edges.reserve(4 * 3 * rt.number_of_vertices());
     I n_faces = 0;
     for (auto f = rt.all_faces_begin(); f != rt.all_faces_end(); ++f) {
         f->info() = -1;
@@ -151,15 +155,42 @@ void faces_and_edges(RT& rt, std::int64_t n_primary, std::vector<I>& faces, std:
 constexpr std::int64_t TRIM_FROM = 1 << 16;
 #endif
 
-// Inserts the points rows[0..m) (0..m without rows) of xy, w into rt, vertex info = k.
+// A point to insert, k its number; and the traits that spatially sort them.
+struct Item {
+    double x, y, w;
+    std::int32_t k;
+};
+struct Item_traits {
+    using Point_2 = Item;
+    struct Compute_x_2 { double operator()(const Item& a) const { return a.x; } };
+    struct Compute_y_2 { double operator()(const Item& a) const { return a.y; } };
+    struct Less_x_2 { bool operator()(const Item& a, const Item& b) const { return a.x < b.x; } };
+    struct Less_y_2 { bool operator()(const Item& a, const Item& b) const { return a.y < b.y; } };
+    Compute_x_2 compute_x_2_object() const { return {}; }
+    Compute_y_2 compute_y_2_object() const { return {}; }
+    Less_x_2 less_x_2_object() const { return {}; }
+    Less_y_2 less_y_2_object() const { return {}; }
+};
+
+// Inserts the points rows[0..m) (0..m without rows) of xy, w into rt, vertex info = k: CGAL's
+// range insert (a biased randomised insertion order along a Hilbert curve, each point located
+// from the last one's face), with the Hilbert curve cut at the middle of each box rather than
+// at the median point (no selection pass).
 void triangulate(RT& rt, const double* xy, const double* w, const std::int64_t* rows, std::int64_t m) {
-    std::vector<std::pair<WP, std::int32_t>> points;
-    points.reserve(static_cast<size_t>(m));
+    std::vector<Item> points(static_cast<size_t>(m));
     for (std::int64_t k = 0; k < m; ++k) {
         const auto r = rows ? rows[k] : k;
-        points.emplace_back(WP(P(xy[2 * r], xy[2 * r + 1]), w[r]), static_cast<std::int32_t>(k));
+        points[k] = {xy[2 * r], xy[2 * r + 1], w[r], static_cast<std::int32_t>(k)};
     }
-    rt.insert(points.begin(), points.end());
+    CGAL::spatial_sort(points.begin(), points.end(), Item_traits(), CGAL::Hilbert_sort_middle_policy());
+    RT::Face_handle hint;
+    for (const auto& item : points) {
+        const auto v = rt.insert(WP(P(item.x, item.y), item.w), hint);
+        if (v != RT::Vertex_handle()) {  // not hidden at its insertion
+            v->info() = item.k;
+            hint = v->face();
+        }
+    }
 }
 
 // Points of the strip: row k of the strip is row rows[k] of the caller's arrays.
@@ -233,7 +264,8 @@ bool cells_of(const Points& p, const I* faces, std::int64_t n_faces, const I* ed
         out.v[e] = static_cast<std::int32_t>(v);
         const double* cf = &out.centres[2 * edges[4 * e + 2]];
         const double* cg = &out.centres[2 * edges[4 * e + 3]];
-        out.length[e] = std::hypot(cf[0] - cg[0], cf[1] - cg[1]);
+        const double sx = cf[0] - cg[0], sy = cf[1] - cg[1];
+        out.length[e] = std::sqrt(sx * sx + sy * sy);
         if (u < n) ++count[u + 1];
         if (v < n) ++count[v + 1];
     }
@@ -244,8 +276,8 @@ bool cells_of(const Points& p, const I* faces, std::int64_t n_faces, const I* ed
     for (std::int64_t e = 0; e < n_edges; ++e) {
         const std::int32_t u = out.u[e], v = out.v[e];
         const double dx = p.x(v) - p.x(u), dy = p.y(v) - p.y(u);
-        const double dist = std::hypot(dx, dy);
-        const double h_u = ((dist * dist + p.weight(u)) - p.weight(v)) / (2.0 * dist);  // u -> power line
+        const double d2 = dx * dx + dy * dy, dist = std::sqrt(d2);
+        const double h_u = ((d2 + p.weight(u)) - p.weight(v)) / (2.0 * dist);  // u -> power line
         if (u < n) { nb[at[u]] = v; part[at[u]++] = 0.5 * out.length[e] * h_u; }
         if (v < n) { nb[at[v]] = u; part[at[v]++] = 0.5 * out.length[e] * (dist - h_u); }
     }
@@ -366,6 +398,9 @@ py::object strip_cells(Doubles xy, Doubles weights, Int64s source, Bools mirrore
         ok = cells_of<std::int32_t>(p, faces.data(), static_cast<std::int64_t>(faces.size() / 3), edges.data(),
                                     static_cast<std::int64_t>(edges.size() / 4), n_primary, low, high, r_max, c);
         if (ok) {
+            pair_i.reserve(c.u.size());
+            pair_j.reserve(c.u.size());
+            pair_length.reserve(c.u.size());
             for (size_t e = 0; e < c.u.size(); ++e) {
                 if (!(c.length[e] > min_length) || lmir[c.u[e]] || lmir[c.v[e]]) continue;
                 const auto i = lsrc[c.u[e]], j = lsrc[c.v[e]];
@@ -485,7 +520,8 @@ py::tuple sorted_pairs(py::list parts, std::int64_t n, int threads) {
 
 // granopack.tessellation._gaps of an orthogonal box, in `threads` threads: for each pair (i, j),
 // the minimum-image centre distance minus both radii, with the same operations as
-// Box.minimum_image (d -= L rint(d / L), as np.round, on the axes of period L > 0) and np.hypot.
+// Box.minimum_image (d -= L rint(d / L), as np.round, on the axes of period L > 0) and
+// sqrt(dx^2 + dy^2).
 py::array_t<double> gaps(Doubles positions, Doubles radii, Int64s pairs, py::tuple periods, int threads) {
     check_points(positions, radii);
     if (pairs.ndim() != 2 || pairs.shape(1) != 2) throw std::invalid_argument("pairs must have shape (m, 2)");
@@ -505,7 +541,7 @@ py::array_t<double> gaps(Doubles positions, Doubles radii, Int64s pairs, py::tup
                 double d[2] = {xy[2 * b] - xy[2 * a], xy[2 * b + 1] - xy[2 * a + 1]};
                 for (int axis = 0; axis < 2; ++axis)
                     if (period[axis] > 0) d[axis] -= period[axis] * std::rint(d[axis] / period[axis]);
-                gap[k] = (std::hypot(d[0], d[1]) - r[a]) - r[b];
+                gap[k] = (std::sqrt(d[0] * d[0] + d[1] * d[1]) - r[a]) - r[b];
             }
         });
     }
