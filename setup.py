@@ -22,6 +22,8 @@ CGAL_MODULES = {"granopack._regular": ["granopack/_regular.cpp"], "granopack._re
 #: The compiled modules that need the C++ standard library only (each has a NumPy fallback):
 #: the one-pass number parser of the LAMMPS dump reader.
 PLAIN_MODULES = {"granopack._textscan": ["granopack/_textscan.cpp"], "granopack._granocentric": ["granopack/_granocentric.cpp"]}
+#: Flags of a plain module beyond -O2 (the model's loops vectorise; none changes a result, see the file).
+PLAIN_FLAGS = {"granopack._granocentric": ["-O3", "-fno-trapping-math", "-fno-math-errno", "-ffp-contract=off"]}
 
 
 def include_dirs() -> list[Path]:
@@ -52,7 +54,7 @@ def extensions() -> list:
     except ImportError:
         print("granopack: pybind11 is not importable: installing without the compiled extension", file=sys.stderr)
         return []
-    plain = [Pybind11Extension(module, sources, cxx_std=17, extra_compile_args=["-O2", "-DNDEBUG"], optional=True)
+    plain = [Pybind11Extension(module, sources, cxx_std=17, extra_compile_args=["-O2", "-DNDEBUG", *PLAIN_FLAGS.get(module, ())], optional=True)
              for module, sources in PLAIN_MODULES.items()]
     where = cgal_include()
     if where is None:

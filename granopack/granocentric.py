@@ -54,7 +54,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from . import _checks
+from . import _checks, _trig
 from ._constants import PAPER_RADII, PAPER_WEIGHTS
 from .errors import InputError
 from .families import Contact, Delta, Empirical, EmpiricalBySpecies, Exponential, PairTable, _Gaps, family as _family, sweep_families
@@ -111,15 +111,15 @@ _CHUNK = 4096
 # --------------------------------------------------------------------------------------------
 
 def _disk_angles(rj: np.ndarray, d: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-    """α_j = Θ_j / 2 = arcsin(r_j / d) (half of Eq. 1), rad; ``d = r_c + r_j + s_j``.
+    """α_j = Θ_j / 2 = arcsin(r_j / d) (half of Eq. 1), rad; ``d = r_c + r_j + s_j``; the
+    arcsine is fdlibm's (`granopack._trig`, the compiled kernel's twin).
 
     Written into `out` if given (`d` is left as it was). The sampler sums half-angles against
     π: halving is exact in floating point, so the running sums are exactly half of those of the
     Θ_j and accept the same neighbours.
     """
     alpha = np.divide(rj, d, out=out)
-    np.arcsin(alpha, out=alpha)
-    return alpha
+    return _trig.asin(alpha, out=alpha)
 
 
 def _sphere_angles(rj: np.ndarray, d: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
@@ -167,7 +167,7 @@ def _triangles(alpha: np.ndarray, factor: np.ndarray, a2: np.ndarray, widest: bo
     """
     alpha *= factor
     wide = float(alpha.max()) if widest else 0.0
-    np.tan(alpha, out=alpha)
+    _trig.tan(alpha, out=alpha)  # fdlibm's, as the compiled kernel's
     alpha *= a2
     return _column_sums(alpha), wide
 
