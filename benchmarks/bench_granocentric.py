@@ -2,6 +2,7 @@
 
     .venv/bin/python benchmarks/bench_granocentric.py [--dim 2|3] [--samples 2000000] [--repeat 5]
                                                       [--memory 10000000 100000000] [--json]
+                                                      [--against OTHER/.venv/bin/python [--rounds 3]]
 
 For each gap law (paper's bidisperse P(r), s̄ = 8 mm ≈ 0.28 r_S, default options) it times
 `granopack.granocentric.simulate` (``keep_samples=False``, as `granopack model`) with
@@ -12,7 +13,9 @@ neighbour at a time, `random` module). Each figure is the
 median of `--repeat` runs, as samples per wall second and per CPU second (this process and its
 workers, `resource.getrusage`), with the 1-minute load average; then the ratio to the loop. Last,
 the peak resident memory of `granopack model --jobs 2` for each `--memory` sample count, in a
-fresh process. Targets (issue 17): ≥ 10⁷ samples/s with 2 jobs for every law, memory
+fresh process. With `--against`, before all that: this checkout against another one (its
+interpreter, e.g. main's built at /work/base), fresh processes in turn (other, this, other, ...),
+1 job, per CPU second of the call alone, `--rounds` times per law, and the ratios. Targets (issue 17): ≥ 10⁷ samples/s with 2 jobs for every law, memory
 independent of the sample count (10⁹ in ≤ 500 MB); ``--dim 3``: ≥ 10⁶ cells/s per core
 (issue 15). Not a test: the numbers go to docs/model.md and docs/performance.md.
 """
@@ -117,6 +120,31 @@ def peak_rss(samples: int, jobs: int, dim: int) -> dict:
             "load": _load()}
 
 
+#: One fresh process: `simulate` of a law of LAWS, 1 job, samples per CPU second of the call.
+_ONE = ("import time; import numpy as np; "
+        "from granopack.granocentric import simulate, Delta, Exponential, Empirical, Contact; "
+        "EMP = np.random.default_rng(0).gamma(0.7, 8.0 / 0.7, 20_000); "
+        "laws = dict(delta=Delta(8.0), exponential=Exponential(8.0), empirical=Empirical(EMP), contact=Contact(0.4, 8.0)); "
+        "simulate(laws[{law!r}], samples=20_000, seed=0, dim={dim}); t = time.process_time(); "
+        "simulate(laws[{law!r}], samples={samples}, seed=1, dim={dim}, keep_samples=False); "
+        "print({samples} / (time.process_time() - t))")
+
+
+def against(other: str, laws, samples: int, rounds: int, dim: int) -> list[dict]:
+    """This checkout's `simulate` against `other`'s (a Python interpreter with granopack), fresh
+    processes in turn, per CPU second: one row per law and round, with the load average."""
+    rows = []
+    for rnd in range(rounds):
+        for law in laws:
+            code = _ONE.format(law=law, samples=samples, dim=dim)
+            rate = {}
+            for who, python in (("other", other), ("this", sys.executable)):
+                done = subprocess.run([python, "-c", code], capture_output=True, text=True, check=True, cwd="/")
+                rate[who] = float(done.stdout.split()[-1])
+            rows.append({"round": rnd, "law": law, **rate, "ratio": rate["this"] / rate["other"], "load": _load()})
+    return rows
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--samples", type=int, default=2_000_000)
@@ -126,8 +154,14 @@ def main() -> None:
     ap.add_argument("--dim", type=int, choices=sorted(GEOMETRY), default=2)
     ap.add_argument("--memory", type=int, nargs="*", default=[10**7, 10**8], metavar="M",
                     help="sample counts whose peak RSS `granopack model --jobs 2` is measured (none: skip)")
+    ap.add_argument("--against", metavar="PYTHON", help="another checkout's interpreter to compare with, 1 job")
+    ap.add_argument("--rounds", type=int, default=3, help="rounds of --against")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
+    versus = against(args.against, args.laws.split(","), args.samples, args.rounds, args.dim) if args.against else []
+    for v in versus if not args.json else ():
+        print(f"against {args.against}: round {v['round']} {v['law']:12} other {v['other']:.3g} /CPU s, this "
+              f"{v['this']:.3g} /CPU s, this/other {v['ratio']:.2f}, load {v['load']:.1f}")
     simulate(Delta(8.0), samples=20_000, seed=0, dim=args.dim)  # warm-up (imports, allocator)
     compiled = granocentric.SAMPLER == "compiled"
     rows = []
@@ -154,7 +188,7 @@ def main() -> None:
             "loadavg_1min_after": _load(), "python": platform.python_version(), "numpy": np.__version__,
             "machine": platform.machine()}
     if args.json:
-        print(json.dumps({"meta": meta, "rows": rows, "memory": memory}))
+        print(json.dumps({"meta": meta, "rows": rows, "memory": memory, "against": versus}))
         return
     print(f"median of {args.repeat} runs, {args.samples} samples each (keep_samples=False); {meta}")
     print(f"{'law':12} {'1 job /s':>9} {'/CPU s':>8} {'2 jobs /s':>10} {'/CPU s':>8} {'NumPy /s':>9} {'/CPU s':>8} "

@@ -119,13 +119,14 @@ inline double tan_quadrant(double y) {
     r = yt + z * (s * (r + v) + yt);
     r += T0 * s;
     const double ww = x + r;
-    const double bigv = one * (one - 2.0 * (x - (ww * ww / (ww + one) - r)));
+    // one division for fdlibm's two: w²/(w + iy) where big, -1/w (reduced, not big) otherwise
+    const double q = (big ? ww * ww : -1.0) / (big ? ww + one : ww);
+    const double bigv = one * (one - 2.0 * (x - (q - r)));
     const double zc = low_cleared(ww);  // -1/(x + r), accurately
     const double vv = r - (zc - x);
-    const double a = -1.0 / ww;
-    const double tc = low_cleared(a);
+    const double tc = low_cleared(q);
     const double sc = 1.0 + tc * zc;
-    const double odd = tc + a * (sc + tc * vv);
+    const double odd = tc + q * (sc + tc * vv);
     return big ? bigv : (red ? odd : ww);
 }
 

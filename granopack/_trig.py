@@ -109,12 +109,13 @@ def tan(y: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
         r = yt + z * (s * (r + v) + yt)
         r += _T[0] * s
         ww = x + r
-        bigv = one * (one - 2.0 * (x - (ww * ww / (ww + one) - r)))
+        # one division for fdlibm's two: w²/(w + iy) where big, -1/w (reduced, not big) otherwise
+        q = np.where(big, ww * ww, -1.0) / np.where(big, ww + one, ww)
+        bigv = one * (one - 2.0 * (x - (q - r)))
         zc = _low_cleared(ww)  # -1/(x + r), accurately
         vv = r - (zc - x)
-        a = -1.0 / ww
-        tc = _low_cleared(a)
+        tc = _low_cleared(q)
         sc = 1.0 + tc * zc
-        odd = tc + a * (sc + tc * vv)
+        odd = tc + q * (sc + tc * vv)
         result = np.where(big, bigv, np.where(red, odd, ww))
     return _into(out, result)

@@ -1000,6 +1000,14 @@ class _Plan:
     sampler: str  # of SAMPLERS
 
     @property
+    def widest(self) -> float:
+        """The widest angle of a neighbour (sampler's unit): no neighbour at a gap >= 0 is wider
+        than the largest radius beside the smallest, so when even that one, redistributed, stays
+        below the bound (with a margin for rounding), no pass looks for the widest."""
+        radii = self.radii
+        return float(GEOMETRIES[self.dim].angle(np.array([radii.max()]), np.array([radii.min() + radii.max()]))[0])
+
+    @property
     def chunks(self) -> int:
         return -(-self.samples // self.rows)
 
@@ -1026,12 +1034,12 @@ class _Plan:
         return min(self.rows, self.samples - index * self.rows)
 
 
-def _chunk(plan: _Plan, index: int, work: _Workspace):
+def _chunk(plan: _Plan, index: int, work: _Workspace, widest_bound: float):
     """Simulate chunk `index`: (φ, n, species of the centre, r_c, leftover angle), each (m,).
 
     Arrays are laid out (block, rows): the running sum and the reductions run over contiguous
     rows. The first round lives in `work`, the (smaller) rounds of extended rows in arrays of
-    their own.
+    their own. `widest_bound`: ``plan.widest``, computed once per batch.
     """
     geometry = GEOMETRIES[plan.dim]
     rng = plan.rng(index)
@@ -1062,16 +1070,13 @@ def _chunk(plan: _Plan, index: int, work: _Workspace):
         else:
             total[rows] = new_tot
             count[rows] += k
-        if not more.any():
+        more = np.flatnonzero(more)
+        if more.size == 0:
             break
         rows, rc_act, tot_act, ic_act = rows[more], rc_act[more], new_tot[more], ic_act[more]
     factor = _FACTORS[plan.redistribute](total, budget)
     cell = np.zeros(m)
     widest = 0.0
-    # no neighbour at a gap >= 0 is wider than the largest radius beside the smallest: when even
-    # that one, redistributed, stays below the bound (with a margin for rounding), no pass looks
-    # for the widest
-    widest_bound = float(geometry.angle(np.array([radii.max()]), np.array([radii.min() + radii.max()]))[0])
     check = widest_bound * float(factor.max()) * (1.0 + 1e-12) >= geometry.bound
     for r, theta, power in rounds:
         part, wide = parts(geometry, theta, factor if r is None else factor[r], power, check)
@@ -1111,8 +1116,9 @@ def _run_batch(plan: _Plan, batch: int, out=None) -> _Tally:
         first, last = plan.batch_chunks(batch)
         tally = _Tally(plan.radii.size, first)
         work = _Workspace(plan.block * plan.rows)
+        widest_bound = plan.widest
         for index in range(first, last):
-            phi, n, ic, rc, ex = _chunk(plan, index, work)
+            phi, n, ic, rc, ex = _chunk(plan, index, work, widest_bound)
             tally.add(index, phi, n, ic)
             if out is not None:
                 at = index * plan.rows
