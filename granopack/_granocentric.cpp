@@ -183,6 +183,17 @@ VECTOR_CLONES void angles(const double* __restrict rj, const double* __restrict 
     }
 }
 
+// A row's angles and powers looked up in a table (indices clipped to [0, last]).
+void lookup(const std::int64_t* __restrict code, const double* __restrict theta_table,
+            const double* __restrict power_table, py::ssize_t last, double* __restrict theta,
+            double* __restrict power, py::ssize_t rows) {
+    for (py::ssize_t j = 0; j < rows; ++j) {
+        const std::int64_t c = code[j] < 0 ? 0 : (code[j] > last ? last : code[j]);
+        theta[j] = theta_table[c];
+        power[j] = power_table[c];
+    }
+}
+
 // A row's acceptance: each column's neighbour is kept while the column is alive and its running
 // sum stays <= limit; a rejected one's angle is zeroed, and so are those of a dead column.
 VECTOR_CLONES void accept(double* __restrict th, double* __restrict sum, double* __restrict live, double* __restrict count,
@@ -199,14 +210,15 @@ VECTOR_CLONES void accept(double* __restrict th, double* __restrict sum, double*
     }
 }
 
-// One round: fill theta and power (unless `rj` is None: then theta and power are given, a
-// table's), accept neighbours while the running sum from `tot` stays <= limit, zero the angles
+// One round: fill theta and power (computed from rj, s, rc; or looked up, `code` into the
+// tables; or, with neither, given), accept neighbours while the running sum from `tot` stays <= limit, zero the angles
 // of the rest; write each column's count of accepted neighbours into k and its sum into new_tot.
 // Row by row: first every angle of the row (one loop without branches, which vectorises; the
 // angles after a column's rejected one are computed and then zeroed, as in the NumPy path),
 // then the acceptance.
 void round_(Array theta, Array power, Array tot, double limit, Counts k, Array new_tot, std::optional<Array> rj,
-            std::optional<Array> s, std::optional<Array> rc, bool half, int dim) {
+            std::optional<Array> s, std::optional<Array> rc, bool half, int dim, std::optional<Counts> code,
+            std::optional<Array> table_theta, std::optional<Array> table_power) {
     const py::ssize_t b = theta.shape(0), rows = theta.ndim() == 2 ? theta.shape(1) : -1;
     check(theta, b, rows, "theta");
     check(power, b, rows, "power");
@@ -214,6 +226,13 @@ void round_(Array theta, Array power, Array tot, double limit, Counts k, Array n
     check1(k, rows, "k");
     check1(new_tot, rows, "new_tot");
     const bool compute = rj.has_value();
+    const bool table = code.has_value();
+    if (table) {
+        if (compute || !table_theta || !table_power || table_theta->size() != table_power->size() ||
+            table_theta->size() == 0)
+            throw std::invalid_argument("code goes with table_theta and table_power of one size, without rj");
+        check(*code, b, rows, "code");
+    }
     if (compute) {
         if (!s || !rc) throw std::invalid_argument("rj, s and rc go together");
         check(*rj, b, rows, "rj");
@@ -241,6 +260,10 @@ void round_(Array theta, Array power, Array tot, double limit, Counts k, Array n
     for (py::ssize_t i = 0; i < b; ++i) {
         const py::ssize_t row = i * rows;
         double* thr = th + row;
+        if (table) {  // as numpy's take(..., mode="clip")
+            lookup(code->data() + row, table_theta->data(), table_power->data(), table_theta->size() - 1, thr,
+                   pw + row, rows);
+        }
         if (compute) {
             const double* rr = r + row;
             const double* gr = g + row;
@@ -313,20 +336,13 @@ py::tuple parts(Array theta, Array power, Array factor, int dim, bool widest) {
     return py::make_tuple(out, widest ? wide : 0.0);
 }
 
-// The two functions on an array, elementwise (for the tests: the twins of granopack/_trig.py).
-Array asin01_array(Array x) {
+// One of the two functions on an array, elementwise (for the tests: the twins of granopack/_trig.py).
+template <double (*F)(double)>
+Array elementwise(Array x) {
     Array out(x.size());
     const double* in = x.data();
     double* o = out.mutable_data();
-    for (py::ssize_t j = 0; j < x.size(); ++j) o[j] = trig::asin01(in[j]);
-    return out;
-}
-
-Array tan_quadrant_array(Array y) {
-    Array out(y.size());
-    const double* in = y.data();
-    double* o = out.mutable_data();
-    for (py::ssize_t j = 0; j < y.size(); ++j) o[j] = trig::tan_quadrant(in[j]);
+    for (py::ssize_t j = 0; j < x.size(); ++j) o[j] = F(in[j]);
     return out;
 }
 
@@ -337,8 +353,9 @@ PYBIND11_MODULE(_granocentric, m) {
     // the arrays written to are never converted: a copy would take the results away
     m.def("round_", &round_, py::arg("theta").noconvert(), py::arg("power").noconvert(), py::arg("tot"),
           py::arg("limit"), py::arg("k").noconvert(), py::arg("new_tot").noconvert(), py::arg("rj") = py::none(), py::arg("s") = py::none(), py::arg("rc") = py::none(),
-          py::arg("half") = true, py::arg("dim") = 2);
+          py::arg("half") = true, py::arg("dim") = 2, py::arg("code") = py::none(), py::arg("table_theta") = py::none(),
+          py::arg("table_power") = py::none());
     m.def("parts", &parts, py::arg("theta"), py::arg("power"), py::arg("factor"), py::arg("dim"), py::arg("widest"));
-    m.def("asin", &asin01_array, py::arg("x"), "fdlibm's asin of each x in [0, 1] (granopack._trig.asin's twin), (N,)");
-    m.def("tan", &tan_quadrant_array, py::arg("y"), "fdlibm's tan of each y in [0, π/2] (granopack._trig.tan's twin), (N,)");
+    m.def("asin", &elementwise<trig::asin01>, py::arg("x"), "fdlibm's asin of each x in [0, 1] (granopack._trig.asin's twin), (N,)");
+    m.def("tan", &elementwise<trig::tan_quadrant>, py::arg("y"), "fdlibm's tan of each y in [0, π/2] (granopack._trig.tan's twin), (N,)");
 }

@@ -847,7 +847,8 @@ class _Continuous:
     def draw(self, rng, ic, rc, theta, power, work) -> tuple[np.ndarray, np.ndarray] | None:
         """The neighbours of centres `ic`, `rc` ((rows,)) in a round of shape ``theta.shape``
         (B, rows): their radii and gaps ((B, rows) each), whose angles and a_j**dim are the
-        sampler's to compute; or None, `theta` and `power` filled."""
+        sampler's to compute; or (a table's, :class:`_Table`) a (B, rows) intp array of
+        indices into its ``theta`` and ``power``, which the sampler looks up."""
         shape = theta.shape
         rj = _neighbour_radii(rng, self.cdf, self.radii, self.steps, shape, work.view("rj", shape),
                               work.view("u", shape))
@@ -903,7 +904,7 @@ class _Table:
         _angle_and_power(geometry, boundary, rc, rj, s, theta, power, scratch, shape)
         return cls(gaps, cdf, np.asarray(cuts, float), k, g, theta.ravel(), power.ravel())
 
-    def draw(self, rng, ic, rc, theta, power, work) -> None:  # noqa: D102 - as _Continuous.draw
+    def draw(self, rng, ic, rc, theta, power, work) -> np.ndarray:  # noqa: D102 - as _Continuous.draw
         shape = theta.shape
         jc = _species(rng, self.cdf, shape, work.view("u", shape))
         code = work.view("code", shape)
@@ -914,18 +915,20 @@ class _Table:
             np.multiply(jc, self.g, out=code, dtype=np.intp)
             code += _species(rng, self.cuts, shape, work.view("u", shape))
             code += base
-        np.take(self.theta, code, out=theta, mode="clip")
-        np.take(self.power, code, out=power, mode="clip")
-        return None
+        return code
 
 
 def _round_numpy(plan: "_Plan", theta, power, tot, limit, drawn, rc, work: _Workspace):
-    """One round after the draws: the angles and a_j**dim of `drawn` ((r_j, s_j) or None: given),
+    """One round after the draws: the angles and a_j**dim of `drawn` ((r_j, s_j), or indices into
+    the table ``plan.neighbours``, or None: given),
     the running sums from `tot`, the neighbours accepted while they stay <= `limit` (the angles of
     the rest set to 0). Returns k (rows,) int64, accepted per sample, and the sum at the last
     accepted one ((rows,), `tot` where none)."""
     shape = theta.shape
-    if drawn is not None:
+    if isinstance(drawn, np.ndarray):
+        np.take(plan.neighbours.theta, drawn, out=theta, mode="clip")
+        np.take(plan.neighbours.power, drawn, out=power, mode="clip")
+    elif drawn is not None:
         _angle_and_power(GEOMETRIES[plan.dim], _BOUNDARIES[plan.construction], rc, *drawn, theta, power, work, shape)
     # running sum, neighbour after neighbour (same rounding as one-at-a-time; and ~10x faster
     # than np.cumsum along axis 0)
@@ -943,6 +946,10 @@ def _round_numpy(plan: "_Plan", theta, power, tot, limit, drawn, rc, work: _Work
 def _round_compiled(plan: "_Plan", theta, power, tot, limit, drawn, rc, work: _Workspace):
     """:func:`_round_numpy` in one pass (`granopack._granocentric.round_`), bit for bit."""
     k, new_tot = np.empty(tot.size, np.int64), np.empty(tot.size)
+    if isinstance(drawn, np.ndarray):  # a table's indices, looked up in the kernel
+        _kernel.round_(theta, power, tot, limit, k, new_tot, code=drawn, table_theta=plan.neighbours.theta,
+                       table_power=plan.neighbours.power)
+        return k, new_tot
     rj, s = drawn if drawn is not None else (None, None)
     _kernel.round_(theta, power, tot, limit, k, new_tot, rj, s, rc if drawn is not None else None,
                    half=plan.construction == "half", dim=plan.dim)
