@@ -54,7 +54,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from . import _checks
+from . import _checks, _trig
 from ._constants import PAPER_RADII, PAPER_WEIGHTS
 from .errors import InputError
 from .families import Contact, Delta, Empirical, EmpiricalBySpecies, Exponential, PairTable, _Gaps, family as _family, sweep_families
@@ -111,15 +111,15 @@ _CHUNK = 4096
 # --------------------------------------------------------------------------------------------
 
 def _disk_angles(rj: np.ndarray, d: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-    """α_j = Θ_j / 2 = arcsin(r_j / d) (half of Eq. 1), rad; ``d = r_c + r_j + s_j``.
+    """α_j = Θ_j / 2 = arcsin(r_j / d) (half of Eq. 1), rad; ``d = r_c + r_j + s_j``; the
+    arcsine is fdlibm's (`granopack._trig`, the compiled kernel's twin).
 
     Written into `out` if given (`d` is left as it was). The sampler sums half-angles against
     π: halving is exact in floating point, so the running sums are exactly half of those of the
     Θ_j and accept the same neighbours.
     """
     alpha = np.divide(rj, d, out=out)
-    np.arcsin(alpha, out=alpha)
-    return alpha
+    return _trig.asin(alpha, out=alpha)
 
 
 def _sphere_angles(rj: np.ndarray, d: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
@@ -167,7 +167,7 @@ def _triangles(alpha: np.ndarray, factor: np.ndarray, a2: np.ndarray, widest: bo
     """
     alpha *= factor
     wide = float(alpha.max()) if widest else 0.0
-    np.tan(alpha, out=alpha)
+    _trig.tan(alpha, out=alpha)  # fdlibm's, as the compiled kernel's
     alpha *= a2
     return _column_sums(alpha), wide
 
@@ -847,7 +847,8 @@ class _Continuous:
     def draw(self, rng, ic, rc, theta, power, work) -> tuple[np.ndarray, np.ndarray] | None:
         """The neighbours of centres `ic`, `rc` ((rows,)) in a round of shape ``theta.shape``
         (B, rows): their radii and gaps ((B, rows) each), whose angles and a_j**dim are the
-        sampler's to compute; or None, `theta` and `power` filled."""
+        sampler's to compute; or (a table's, :class:`_Table`) a (B, rows) intp array of
+        indices into its ``theta`` and ``power``, which the sampler looks up."""
         shape = theta.shape
         rj = _neighbour_radii(rng, self.cdf, self.radii, self.steps, shape, work.view("rj", shape),
                               work.view("u", shape))
@@ -903,7 +904,7 @@ class _Table:
         _angle_and_power(geometry, boundary, rc, rj, s, theta, power, scratch, shape)
         return cls(gaps, cdf, np.asarray(cuts, float), k, g, theta.ravel(), power.ravel())
 
-    def draw(self, rng, ic, rc, theta, power, work) -> None:  # noqa: D102 - as _Continuous.draw
+    def draw(self, rng, ic, rc, theta, power, work) -> np.ndarray:  # noqa: D102 - as _Continuous.draw
         shape = theta.shape
         jc = _species(rng, self.cdf, shape, work.view("u", shape))
         code = work.view("code", shape)
@@ -914,18 +915,20 @@ class _Table:
             np.multiply(jc, self.g, out=code, dtype=np.intp)
             code += _species(rng, self.cuts, shape, work.view("u", shape))
             code += base
-        np.take(self.theta, code, out=theta, mode="clip")
-        np.take(self.power, code, out=power, mode="clip")
-        return None
+        return code
 
 
 def _round_numpy(plan: "_Plan", theta, power, tot, limit, drawn, rc, work: _Workspace):
-    """One round after the draws: the angles and a_j**dim of `drawn` ((r_j, s_j) or None: given),
+    """One round after the draws: the angles and a_j**dim of `drawn` ((r_j, s_j), or indices into
+    the table ``plan.neighbours``, or None: given),
     the running sums from `tot`, the neighbours accepted while they stay <= `limit` (the angles of
     the rest set to 0). Returns k (rows,) int64, accepted per sample, and the sum at the last
     accepted one ((rows,), `tot` where none)."""
     shape = theta.shape
-    if drawn is not None:
+    if isinstance(drawn, np.ndarray):
+        np.take(plan.neighbours.theta, drawn, out=theta, mode="clip")
+        np.take(plan.neighbours.power, drawn, out=power, mode="clip")
+    elif drawn is not None:
         _angle_and_power(GEOMETRIES[plan.dim], _BOUNDARIES[plan.construction], rc, *drawn, theta, power, work, shape)
     # running sum, neighbour after neighbour (same rounding as one-at-a-time; and ~10x faster
     # than np.cumsum along axis 0)
@@ -943,6 +946,10 @@ def _round_numpy(plan: "_Plan", theta, power, tot, limit, drawn, rc, work: _Work
 def _round_compiled(plan: "_Plan", theta, power, tot, limit, drawn, rc, work: _Workspace):
     """:func:`_round_numpy` in one pass (`granopack._granocentric.round_`), bit for bit."""
     k, new_tot = np.empty(tot.size, np.int64), np.empty(tot.size)
+    if isinstance(drawn, np.ndarray):  # a table's indices, looked up in the kernel
+        _kernel.round_(theta, power, tot, limit, k, new_tot, code=drawn, table_theta=plan.neighbours.theta,
+                       table_power=plan.neighbours.power)
+        return k, new_tot
     rj, s = drawn if drawn is not None else (None, None)
     _kernel.round_(theta, power, tot, limit, k, new_tot, rj, s, rc if drawn is not None else None,
                    half=plan.construction == "half", dim=plan.dim)
@@ -1000,6 +1007,14 @@ class _Plan:
     sampler: str  # of SAMPLERS
 
     @property
+    def widest(self) -> float:
+        """The widest angle of a neighbour (sampler's unit): no neighbour at a gap >= 0 is wider
+        than the largest radius beside the smallest, so when even that one, redistributed, stays
+        below the bound (with a margin for rounding), no pass looks for the widest."""
+        radii = self.radii
+        return float(GEOMETRIES[self.dim].angle(np.array([radii.max()]), np.array([radii.min() + radii.max()]))[0])
+
+    @property
     def chunks(self) -> int:
         return -(-self.samples // self.rows)
 
@@ -1026,12 +1041,12 @@ class _Plan:
         return min(self.rows, self.samples - index * self.rows)
 
 
-def _chunk(plan: _Plan, index: int, work: _Workspace):
+def _chunk(plan: _Plan, index: int, work: _Workspace, widest_bound: float):
     """Simulate chunk `index`: (φ, n, species of the centre, r_c, leftover angle), each (m,).
 
     Arrays are laid out (block, rows): the running sum and the reductions run over contiguous
     rows. The first round lives in `work`, the (smaller) rounds of extended rows in arrays of
-    their own.
+    their own. `widest_bound`: ``plan.widest``, computed once per batch.
     """
     geometry = GEOMETRIES[plan.dim]
     rng = plan.rng(index)
@@ -1062,16 +1077,13 @@ def _chunk(plan: _Plan, index: int, work: _Workspace):
         else:
             total[rows] = new_tot
             count[rows] += k
-        if not more.any():
+        more = np.flatnonzero(more)
+        if more.size == 0:
             break
         rows, rc_act, tot_act, ic_act = rows[more], rc_act[more], new_tot[more], ic_act[more]
     factor = _FACTORS[plan.redistribute](total, budget)
     cell = np.zeros(m)
     widest = 0.0
-    # no neighbour at a gap >= 0 is wider than the largest radius beside the smallest: when even
-    # that one, redistributed, stays below the bound (with a margin for rounding), no pass looks
-    # for the widest
-    widest_bound = float(geometry.angle(np.array([radii.max()]), np.array([radii.min() + radii.max()]))[0])
     check = widest_bound * float(factor.max()) * (1.0 + 1e-12) >= geometry.bound
     for r, theta, power in rounds:
         part, wide = parts(geometry, theta, factor if r is None else factor[r], power, check)
@@ -1111,8 +1123,9 @@ def _run_batch(plan: _Plan, batch: int, out=None) -> _Tally:
         first, last = plan.batch_chunks(batch)
         tally = _Tally(plan.radii.size, first)
         work = _Workspace(plan.block * plan.rows)
+        widest_bound = plan.widest
         for index in range(first, last):
-            phi, n, ic, rc, ex = _chunk(plan, index, work)
+            phi, n, ic, rc, ex = _chunk(plan, index, work, widest_bound)
             tally.add(index, phi, n, ic)
             if out is not None:
                 at = index * plan.rows
