@@ -107,7 +107,8 @@ struct alignas(64) Tet {
 };
 struct Mesh {
     std::vector<Vertex> vertices;
-    std::vector<std::int64_t> input;  // input index of each vertex row
+    std::vector<std::int64_t> input;        // input index of each vertex row
+    std::vector<std::uint8_t> primary;      // 1 if the row is a primary (8x smaller than `input`: stays in cache)
     std::vector<Tet> tets;
 };
 
@@ -132,14 +133,16 @@ bool extract(RT& rt, std::int64_t n_primary, const double normals[9], const doub
     // vertex rows: each vertex's info becomes its row (its input index moves to mesh.input)
     mesh.vertices.reserve(rt.number_of_vertices());
     mesh.input.reserve(rt.number_of_vertices());
+    mesh.primary.reserve(rt.number_of_vertices());
     for (auto v = rt.finite_vertices_begin(); v != rt.finite_vertices_end(); ++v) {
         const auto& p = v->point();
         mesh.input.push_back(v->info());
+        mesh.primary.push_back(v->info() < n_primary);
         v->info() = static_cast<std::int64_t>(mesh.vertices.size());
         mesh.vertices.push_back({p.x(), p.y(), p.z(), p.weight()});
     }
     rt.infinite_vertex()->info() = -1;
-    const auto primary = [&](std::int64_t row) { return row >= 0 && mesh.input[static_cast<size_t>(row)] < n_primary; };
+    const auto primary = [&](std::int64_t row) { return row >= 0 && mesh.primary[static_cast<size_t>(row)]; };
     double scale = 0.0;
     for (int k = 0; k < 3; ++k) scale = std::max(scale, hi[k] - lo[k]);
     scale *= scale;
@@ -147,7 +150,16 @@ bool extract(RT& rt, std::int64_t n_primary, const double normals[9], const doub
     std::vector<RT::Cell_handle> handles;
     handles.reserve(rt.number_of_finite_cells());
     mesh.tets.reserve(rt.number_of_finite_cells());
+    // reading each cell's corners waits on fetching them (CGAL's vertices, in insertion order): the
+    // corners of the cell `prefetch_ahead` cells further on are requested ahead
+    constexpr int prefetch_ahead = 8;
+    auto ahead = rt.all_cells_begin();
+    for (int k = 0; k < prefetch_ahead && ahead != rt.all_cells_end(); ++k) ++ahead;
     for (auto c = rt.all_cells_begin(); c != rt.all_cells_end(); ++c) {
+        if (ahead != rt.all_cells_end()) {
+            for (int k = 0; k < 4; ++k) __builtin_prefetch(&ahead->vertex(k)->info());
+            ++ahead;
+        }
         c->info() = -1;
         Tet t;
         bool primary_corner = false;
@@ -179,8 +191,11 @@ bool extract(RT& rt, std::int64_t n_primary, const double normals[9], const doub
         mesh.tets.push_back(t);
         handles.push_back(c);
     }
-    for (size_t k = 0; k < handles.size(); ++k)
+    for (size_t k = 0; k < handles.size(); ++k) {
+        if (k + prefetch_ahead < handles.size())
+            for (int i = 0; i < 4; ++i) __builtin_prefetch(&handles[k + prefetch_ahead]->neighbor(i)->info());
         for (int i = 0; i < 4; ++i) mesh.tets[k].neighbour[i] = static_cast<std::int32_t>(handles[k]->neighbor(i)->info());
+    }
     return true;
 }
 
@@ -193,11 +208,9 @@ void walk(const Mesh& mesh, std::int64_t n_primary, double extent, Cells& out) {
     const auto n_rows = static_cast<std::int32_t>(mesh.vertices.size());
     const auto& V = mesh.vertices;
     const auto& T = mesh.tets;
-    std::vector<std::uint8_t> is_primary(static_cast<size_t>(n_rows));
-    for (std::int32_t r = 0; r < n_rows; ++r) {
-        is_primary[static_cast<size_t>(r)] = mesh.input[static_cast<size_t>(r)] < n_primary;
+    const auto& is_primary = mesh.primary;
+    for (std::int32_t r = 0; r < n_rows; ++r)
         if (is_primary[static_cast<size_t>(r)]) out.present[static_cast<size_t>(mesh.input[static_cast<size_t>(r)])] = 1;
-    }
     // the stars of the primaries (the tetrahedra around each), in one array
     std::vector<std::int32_t> star_start(static_cast<size_t>(n_rows) + 1, 0);
     for (const auto& t : T)
@@ -223,6 +236,7 @@ void walk(const Mesh& mesh, std::int64_t n_primary, double extent, Cells& out) {
     std::vector<std::int32_t> slot_of(static_cast<size_t>(n_rows), -1);  // v -> row of `faces` for this u
     std::vector<std::array<Fixed, 3>> faces;                             // twice the area vectors of u's faces
     std::vector<std::int32_t> face_vertex;
+    constexpr size_t prefetch_ahead = 16;
     for (std::int32_t u = 0; u < n_rows; ++u) {
         if (!is_primary[static_cast<size_t>(u)]) continue;
         faces.clear();
@@ -233,6 +247,11 @@ void walk(const Mesh& mesh, std::int64_t n_primary, double extent, Cells& out) {
         double* high = low + 3;
         for (int k = 0; k < 3; ++k) low[k] = INFINITY, high[k] = -INFINITY;
         for (auto k = star_start[static_cast<size_t>(u)]; k < star_start[static_cast<size_t>(u) + 1]; ++k) {
+            // the walk waits on fetching each star's tetrahedra (scattered over T, in CGAL's
+            // allocation order): the next ones in `stars` (this star's, then the next primary's)
+            // are requested ahead
+            if (static_cast<size_t>(k) + prefetch_ahead < stars.size())
+                __builtin_prefetch(&T[static_cast<size_t>(stars[static_cast<size_t>(k) + prefetch_ahead])]);
             const Tet& c = T[static_cast<size_t>(stars[static_cast<size_t>(k)])];
             const double* xc = c.centre;
             for (int a = 0; a < 3; ++a) low[a] = std::min(low[a], xc[a]), high[a] = std::max(high[a], xc[a]);

@@ -28,11 +28,12 @@ distance from centre i to the power plane of i and j, which holds whether or not
 lies inside its own cell. Hidden spheres (empty cells) are not vertices of the triangulation:
 their volume is 0, and the volumes still sum to the box volume.
 
-Above :data:`PARALLEL_MIN` spheres the box is cut into slabs along x (along the first face
-normal of a triclinic box; one per thread, and at most :data:`SLAB_MAX` spheres each, which
-bounds the memory), triangulated in threads (CGAL releases the GIL), each with the points
-within the margin around it; the same check makes each slab's cells exact, so the result does
-not depend on the cut.
+Above :data:`PARALLEL_MIN` spheres the box is cut into slabs across its longest axis (in the
+coordinates of the face normals of a triclinic box, `_frame`; one per thread, and at most
+:data:`SLAB_MAX` spheres each, which bounds the memory), as many spheres in each (the cuts are
+quantiles of the centres), triangulated in threads (CGAL releases the GIL), each with the
+points within the margin around it; the same check makes each slab's cells exact, so the
+result does not depend on the cut.
 """
 from __future__ import annotations
 
@@ -162,7 +163,7 @@ def laguerre(
         Minimum face area for two cells to be neighbours, relative to the squared mean spacing
         ``(box.volume / N)^(2/3)``.
     workers : int, optional
-        Threads, each triangulating one slab of the box along x at a time (with the spheres
+        Threads, each triangulating one slab of the box at a time (with the spheres
         within the image margin around it; at least one slab per thread and at most
         :data:`SLAB_MAX` spheres per slab). Default: 1 below :data:`PARALLEL_MIN` spheres, else
         one per usable core, at most 8. The result does not depend on it, bit for bit.
@@ -198,7 +199,10 @@ def laguerre(
     # qhull's floating-point triangulation of near-degenerate input (mirror images at walls) may
     # differ between slabs, CGAL's exact one never: the fallback cuts by N alone, not by workers
     n_slabs = max(workers if BACKEND == "cgal" else 1, math.ceil(n / SLAB_MAX))
-    cuts = frame.lo[0] + frame.lengths[0] * np.arange(1, n_slabs) / n_slabs
+    axis = int(np.argmax(frame.lengths))  # across the longest axis: the fewest spheres in the slab margins
+    ranks = n * np.arange(1, n_slabs) // n_slabs  # as many spheres in each slab, cut halfway between two
+    below, above = np.partition(t[:, axis], np.concatenate((ranks - 1, ranks)))[[ranks - 1, ranks]]
+    cuts = 0.5 * (below + above)
     slabs = list(zip(np.concatenate(([-np.inf], cuts)), np.concatenate((cuts, [np.inf]))))
     parts: list = [None] * n_slabs
     while True:
@@ -209,8 +213,8 @@ def laguerre(
         src = np.concatenate((np.arange(n), img_src))
         w = (rad * rad)[src]
         region = (np.asarray(frame.lo) - margin, np.asarray(frame.hi) + margin)
-        jobs = [(xyz, t_all[:, 0], w, src, mirrored, n, slabs[k], normals, region, margin, r_max, extent, min_area,
-                 (pos, rad, box)) for k in todo]
+        jobs = [(xyz, t_all[:, axis], axis, w, src, mirrored, n, slabs[k], normals, region, margin, r_max, extent,
+                 min_area, (pos, rad, box)) for k in todo]
         if workers == 1 or len(jobs) == 1:
             done = [_slab_cells(*job) for job in jobs]
         else:
@@ -231,7 +235,7 @@ def laguerre(
         volumes[primary] = part_volumes
         present[primary] = part_present
         bounds[primary] = part_bounds
-    pairs, face_areas, gaps = _merge_faces([part[4] for part in parts], n)
+    pairs, face_areas, gaps = _merge_faces([(part[0], part[4]) for part in parts], n)
     del parts
     _refuse_twins(pos, rad, ~present)
     return Tessellation3D(
@@ -276,32 +280,33 @@ def _lattice_images(box: Box, pos: np.ndarray, t: np.ndarray, img_t: np.ndarray,
     return pos[img_src] + shifts @ box.matrix.T
 
 
-def _slab_cells(xyz, t0, w, src, mirrored, n, slab, normals, region, margin, r_max, extent, min_area, spheres):
-    """Cells of the originals (index < n) whose first frame coordinate `t0` (`_frame`: x for
-    an orthogonal box) lies in `slab` = [x0, x1).
+def _slab_cells(xyz, x, axis, w, src, mirrored, n, slab, normals, region, margin, r_max, extent, min_area, spheres):
+    """Cells of the originals (index < n) whose frame coordinate `x` = t[:, axis] (`_frame`:
+    the coordinate itself in an orthogonal box) lies in `slab` = [x0, x1).
 
     The slab is triangulated with every other point (originals and images) within `margin` of
     it; `region` (lo, hi) bounds the points in the frame coordinates, `extent` sets the
     fixed-point grid of the sums (the same for every slab: the results do not depend on the
     cut). Returns None if the margin was too small, else (primary, volumes, present, bounds,
     faces) with `primary` the original indices, `bounds` (P, 6) the cells' lowest and highest
-    corners, and `faces` = (keys, areas, gaps) sorted by key: the faces between two spheres
-    ``i < j`` (key ``i·n + j``) larger than `min_area`, each once over all slabs (a face to
-    another slab's sphere or to a periodic image is kept from its lower-indexed sphere; faces
-    to mirror images are walls, not neighbours), and their gaps (`_gaps` of `spheres` = the
+    corners, and `faces` = (keys, areas, gaps, starts) sorted by key: the faces between two
+    spheres ``i < j`` (key ``i·n + j``) larger than `min_area`, each once over all slabs, from
+    the slab of its smaller sphere i (a face to another slab's sphere or to a periodic image is
+    kept from its lower-indexed sphere; faces to mirror images are walls, not neighbours),
+    where each primary's faces begin (`starts`, (P,)), and their gaps (`_gaps` of `spheres` = the
     wrapped positions, the radii and the box). Sorting and gaps are done here, in the slab's
     thread (NumPy's sort and arithmetic release the GIL), not after all slabs.
     """
     x0, x1 = slab
-    x = t0
     primary = np.flatnonzero((x[:n] >= x0) & (x[:n] < x1))
     near = (x >= x0 - margin) & (x < x1 + margin)
     near[primary] = False
     local = np.concatenate((primary, np.flatnonzero(near)))
     lo, hi = (np.array(corner, dtype=np.float64) for corner in region)
-    lo[0], hi[0] = max(lo[0], x0 - margin), min(hi[0], x1 + margin)
+    lo[axis], hi[axis] = max(lo[axis], x0 - margin), min(hi[axis], x1 + margin)
     if primary.size == 0:  # more slabs than spheres
-        return primary, np.empty(0), np.empty(0, bool), np.empty((0, 6)), (np.empty(0, np.int64), np.empty(0), np.empty(0))
+        no_faces = (np.empty(0, np.int64), np.empty(0), np.empty(0), np.empty(0, np.int64))
+        return primary, np.empty(0), np.empty(0, bool), np.empty((0, 6)), no_faces
     cells = regular_cells_3(xyz[local], w[local], primary.size, normals, lo, hi, r_max, extent)
     if cells is None:
         return None
@@ -315,19 +320,34 @@ def _slab_cells(xyz, t0, w, src, mirrored, n, slab, normals, region, margin, r_m
     i, j = np.minimum(i, j), np.maximum(i, j)
     keys = i * n + j
     order = np.argsort(keys)
-    i, j = i[order], j[order]
-    return primary, volumes, present, bounds, (keys[order], areas[keep][order], _gaps(*spheres, i, j))
+    i, j, keys = i[order], j[order], keys[order]
+    starts = np.searchsorted(keys, primary * n)  # where each primary's block of faces begins
+    return primary, volumes, present, bounds, (keys, areas[keep][order], _gaps(*spheres, i, j), starts)
 
 
-def _merge_faces(faces: list, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The slabs' faces (`_slab_cells`: keys ``i·n + j``, areas, gaps, each sorted by key) as
-    sorted (M, 2) pairs, their face areas and gaps; the areas of a pair that shares several faces
-    through different periodic images (only in boxes a few spacings wide) are summed."""
-    keys, areas, gaps = (np.concatenate([f[k] for f in faces]) for k in range(3))
-    if len(faces) > 1:  # sorted runs: the stable sort (a merge sort) merges them
-        order = np.argsort(keys, kind="stable")
-        keys, areas, gaps = keys[order], areas[order], gaps[order]
-        del order
+def _merge_faces(parts: list, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The slabs' faces as sorted (M, 2) pairs, their face areas and gaps; the areas of a pair
+    that shares several faces through different periodic images (only in boxes a few spacings
+    wide) are summed.
+
+    `parts` holds each slab's (primary, faces) with faces = (keys ``i·n + j``, areas, gaps,
+    starts) sorted by key (`_slab_cells`). A face is emitted by the slab of its smaller sphere
+    i, so each sphere's block of keys lies whole in one slab's run: the merged order puts the
+    block of sphere i after the blocks of all spheres < i, a scatter of the runs, not a sort
+    (the same order a stable sort of the concatenated runs gives)."""
+    if len(parts) == 1:
+        keys, areas, gaps, _ = parts[0][1]
+    else:
+        count = np.zeros(n, np.int64)
+        for primary, (keys, _, _, starts) in parts:
+            count[primary] = np.diff(starts, append=keys.size)
+        offset = np.cumsum(count) - count  # where each sphere's block starts in the merged order
+        total = int(offset[-1] + count[-1])
+        keys, areas, gaps = np.empty(total, np.int64), np.empty(total), np.empty(total)
+        for primary, (run_keys, run_areas, run_gaps, starts) in parts:
+            at = np.repeat(offset[primary] - starts, count[primary]) + np.arange(run_keys.size)
+            keys[at], areas[at], gaps[at] = run_keys, run_areas, run_gaps
+        del count, offset, at
     repeated = keys[1:] == keys[:-1]
     if repeated.any():
         order = np.lexsort((areas, keys))  # each pair's faces summed in one order, whatever the slabs

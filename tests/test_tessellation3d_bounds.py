@@ -1,13 +1,14 @@
 """`Tessellation3D.cell_bounds()` against an independent construction of the cell corners (every
 triple of a cell's planes solved by Cramer's rule: stats.py's region rule before it used the
 tessellation's bounds, copied here as the oracle) and exact lattices; and the results of the 3D
-`laguerre` bit for bit the same whatever the number of slabs (`workers`)."""
+`laguerre` bit for bit the same whatever the number of slabs (`workers`), and the slabs cut
+across the longest axis with as many spheres in each."""
 import itertools
 
 import numpy as np
 import pytest
 
-from granopack import Box, laguerre
+from granopack import Box, laguerre, tessellation3d
 from granopack.synthetic import jittered_spheres
 from granopack.tessellation3d import Tessellation3D
 from test_tessellation3d import fcc, lattice
@@ -132,7 +133,15 @@ def same_bits(a, b):
         np.testing.assert_array_equal(x, y, strict=True)
 
 
-@pytest.mark.parametrize("case", ["periodic", "walls", "triclinic", "lattice", "tiny"])
+def clustered(rng, n=20_000):
+    """Overlapping spheres crowded towards the floor of a box long in z, bounded in z only."""
+    box = Box((0, 0, 0), (14.0, 12.0, 40.0), (True, True, False))
+    pos = box.lengths * rng.random((n, 3))
+    pos[:, 2] = 40.0 * (1e-4 + (1 - 2e-4) * rng.random(n) ** 3)
+    return pos, rng.choice([0.3, 0.45], n), box
+
+
+@pytest.mark.parametrize("case", ["periodic", "walls", "triclinic", "lattice", "tiny", "clustered"])
 def test_results_are_bitwise_independent_of_workers(case, rng):
     if case == "periodic":  # a jittered lattice of bidisperse spheres, the benchmark's input
         pos, rad, box = jittered_spheres(28, seed=5)
@@ -148,6 +157,8 @@ def test_results_are_bitwise_independent_of_workers(case, rng):
         rad = rng.choice([0.5, 0.75], n)
     elif case == "lattice":  # cospherical FCC: degenerate tetrahedra everywhere
         pos, rad, box = fcc(14)
+    elif case == "clustered":  # slabs across z, of equal counts, not of equal widths
+        pos, rad, box = clustered(rng)
     else:  # two cells of a box this small share faces through several periodic images
         pos, rad, box = fcc(2)
         pos = pos + 0.02 * rng.random(pos.shape)
@@ -155,6 +166,28 @@ def test_results_are_bitwise_independent_of_workers(case, rng):
     assert abs(one.volumes.sum() / box.volume - 1) < 1e-12
     for workers in (2, 4):
         same_bits(laguerre(pos, rad, box, workers=workers), one)
+
+
+def test_slabs_cut_the_longest_axis_with_as_many_spheres_in_each(monkeypatch, rng):
+    """Each slab's call of the compiled kernel (the real one, counted on the way) holds a
+    quarter of the spheres, and its region is cut in z, the longest axis, not in x or y."""
+    pos, rad, box = clustered(rng)
+    calls = []
+    kernel = tessellation3d.regular_cells_3
+
+    def counted(xyz, weights, n_primary, normals, lo, hi, *rest):
+        calls.append((n_primary, lo.copy(), hi.copy()))
+        return kernel(xyz, weights, n_primary, normals, lo, hi, *rest)
+
+    monkeypatch.setattr(tessellation3d, "regular_cells_3", counted)
+    t = laguerre(pos, rad, box, workers=4)
+    first = calls[:4]  # the first round: every slab once (a slab whose margin was short comes again)
+    assert sorted(n_primary for n_primary, _, _ in first) == [5000] * 4
+    lows, highs = np.array([lo for _, lo, _ in first]), np.array([hi for _, _, hi in first])
+    assert np.ptp(lows[:, :2], axis=0).max() == 0 and np.ptp(highs[:, :2], axis=0).max() == 0
+    assert np.unique(lows[:, 2]).size == 4 and np.unique(highs[:, 2]).size == 4
+    assert np.sort(highs[:, 2])[0] < 10.0  # equal counts: the crowded floor's slabs are thin
+    assert abs(t.volumes.sum() / box.volume - 1) < 1e-12
 
 
 def test_a_tessellation_built_by_hand_has_no_bounds():
