@@ -316,8 +316,7 @@ def _slab_cells(xyz, x, axis, w, src, mirrored, n, slab, normals, region, margin
     to_mirror = v >= n
     to_mirror[to_mirror] = mirrored[v[to_mirror] - n]
     keep = (areas > min_area) & ~to_mirror & (i != j) & (j_here | (i < j))
-    i, j = i[keep], j[keep]
-    i, j = np.minimum(i, j), np.maximum(i, j)
+    i, j = i[keep], j[keep]  # i < j: the kernel lists a pair of primaries smaller first, and primary ascends
     keys = i * n + j
     order = np.argsort(keys)
     i, j, keys = i[order], j[order], keys[order]
