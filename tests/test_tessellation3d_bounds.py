@@ -169,9 +169,10 @@ def test_results_are_bitwise_independent_of_workers(case, rng):
 
 
 def test_slabs_cut_the_longest_axis_with_as_many_spheres_in_each(monkeypatch, rng):
-    """Each slab's call of the compiled kernel (the real one, counted on the way) holds a
-    quarter of the spheres, and its region is cut in z, the longest axis, not in x or y."""
+    """Each slab's call of the kernel (the real one, counted on the way) holds a quarter of the
+    spheres, and its region is cut in z, the longest axis, not in x or y."""
     pos, rad, box = clustered(rng)
+    monkeypatch.setattr(tessellation3d, "SLAB_MAX", len(rad) // 4)  # four slabs, on either backend
     calls = []
     kernel = tessellation3d.regular_cells_3
 
