@@ -198,7 +198,7 @@ def laguerre(
     limit = 4.0 * float(box.lengths.max() + np.abs(box.tilt).sum()) + 8.0 * r_max + 4.0 * spacing
     # qhull's floating-point triangulation of near-degenerate input (mirror images at walls) may
     # differ between slabs, CGAL's exact one never: the fallback cuts by N alone, not by workers
-    n_slabs = max(workers if BACKEND == "cgal" else 1, math.ceil(n / SLAB_MAX))
+    n_slabs = min(max(workers if BACKEND == "cgal" else 1, math.ceil(n / SLAB_MAX)), n)  # no empty slab
     axis = int(np.argmax(frame.lengths))  # across the longest axis: the fewest spheres in the slab margins
     ranks = n * np.arange(1, n_slabs) // n_slabs  # as many spheres in each slab, cut halfway between two
     below, above = np.partition(t[:, axis], np.concatenate((ranks - 1, ranks)))[[ranks - 1, ranks]]
@@ -304,7 +304,7 @@ def _slab_cells(xyz, x, axis, w, src, mirrored, n, slab, normals, region, margin
     local = np.concatenate((primary, np.flatnonzero(near)))
     lo, hi = (np.array(corner, dtype=np.float64) for corner in region)
     lo[axis], hi[axis] = max(lo[axis], x0 - margin), min(hi[axis], x1 + margin)
-    if primary.size == 0:  # more slabs than spheres
+    if primary.size == 0:  # two cuts at one coordinate (many centres sharing it)
         no_faces = (np.empty(0, np.int64), np.empty(0), np.empty(0), np.empty(0, np.int64))
         return primary, np.empty(0), np.empty(0, bool), np.empty((0, 6)), no_faces
     cells = regular_cells_3(xyz[local], w[local], primary.size, normals, lo, hi, r_max, extent)

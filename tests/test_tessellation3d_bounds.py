@@ -198,3 +198,24 @@ def test_a_tessellation_built_by_hand_has_no_bounds():
                           box=box)
     with pytest.raises(ValueError, match=r"built without its cells' corners"):
         bare.cell_bounds()
+
+
+def test_more_slabs_than_spheres_cut_each_sphere_into_one_slab(monkeypatch):
+    """Eight workers, five spheres crowded to one side in x: every sphere is the primary of one
+    kernel call (slab) only, and the result is that of one worker."""
+    box = Box((0, 0, 0), (3.0, 3.0, 3.0), True)
+    pos = np.array([[0.1, 0.5, 2.5], [0.2, 2.0, 1.0], [0.3, 1.2, 0.4], [0.4, 2.6, 2.2], [2.9, 1.5, 1.5]])
+    rad = np.array([0.3, 0.2, 0.3, 0.2, 0.3])
+    one = laguerre(pos, rad, box, workers=1)
+    assert abs(one.volumes.sum() / box.volume - 1) < 1e-12
+    primaries = []
+    kernel = tessellation3d.regular_cells_3
+
+    def counted(xyz, weights, n_primary, *rest):
+        cells = kernel(xyz, weights, n_primary, *rest)
+        primaries.append(n_primary if cells is not None else 0)  # a retried slab counts once
+        return cells
+
+    monkeypatch.setattr(tessellation3d, "regular_cells_3", counted)
+    same_bits(laguerre(pos, rad, box, workers=8), one)
+    assert sum(primaries) == len(pos)
