@@ -303,7 +303,10 @@ def _slab_cells(xyz, x, axis, w, src, mirrored, n, slab, normals, region, margin
     near[primary] = False
     local = np.concatenate((primary, np.flatnonzero(near)))
     lo, hi = (np.array(corner, dtype=np.float64) for corner in region)
-    lo[axis], hi[axis] = max(lo[axis], x0 - margin), min(hi[axis], x1 + margin)
+    # across the slab axis the region reaches the nearest points left out (each at least the
+    # margin away), so the self-check measures the depth to a point, not to the margin's face
+    below, above = x[x < x0 - margin], x[x >= x1 + margin]
+    lo[axis], hi[axis] = (below.max() if below.size else lo[axis]), (above.min() if above.size else hi[axis])
     if primary.size == 0:  # two cuts at one coordinate (many centres sharing it)
         no_faces = (np.empty(0, np.int64), np.empty(0), np.empty(0), np.empty(0, np.int64))
         return primary, np.empty(0), np.empty(0, bool), np.empty((0, 6)), no_faces
