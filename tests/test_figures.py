@@ -83,6 +83,16 @@ def test_analyze_plot_lists_every_file_in_the_chosen_format(tmp_path, analysed, 
             assert width >= 960 and height >= 720, (p, width, height)
 
 
+def test_analyze_plot_never_silently_overwrites(tmp_path, analysed):
+    out = json_of("analyze", analysed[0], "--plot", tmp_path, "--plot-format", "pdf")
+    stamps = [os.stat(p).st_mtime_ns for p in out["plots"]]
+    again = granopack("analyze", analysed[0], "--plot", tmp_path, "--plot-format", "pdf")
+    assert again.returncode == 2 and again.stdout == "" and again.stderr.count("\n") == 1
+    assert "p_phi.pdf already exists; give --force" in again.stderr
+    assert [os.stat(p).st_mtime_ns for p in out["plots"]] == stamps
+    assert json_of("analyze", analysed[0], "--plot", tmp_path, "--plot-format", "pdf", "--force")["plots"] == out["plots"]
+
+
 def test_analyze_svg_labels_carry_units_and_species_names(tmp_path, analysed):
     out = json_of("analyze", analysed[0], "--plot", tmp_path, "--plot-format", "svg")
     p_phi, p_s = (svg_text(p) for p in out["plots"][:2])

@@ -16,8 +16,9 @@ from ..io.series import ORDERS, input_files
 from ..fitting import check_label
 from ..perframe import export_frames, frame_rows, pooling_warnings
 from ..stats import CONTACT_THRESHOLD_RS, NOT_APPLICABLE, PEAK_BANDWIDTH_RS, analyze_into, parse_region
+from ..stats_figures import FIGURES
 from ..store import sha256_file, stream_analysis
-from ._common import add_json_flag, add_plot_format_flag, check_plot_folder, number, print_json, print_table
+from ._common import add_force_flag, add_json_flag, add_plot_format_flag, number, plot_paths, print_json, print_table
 
 #: Table labels of the summary keys, in order.
 LABELS = {
@@ -104,8 +105,9 @@ def add_parser(sub) -> None:
                    help="a label stored with -o (parameters 'label'); 'granopack fit --group-by label' groups by it")
     p.add_argument("--plot", metavar="DIR", help="write P(phi) (with P_L and P_S), P(s), P(s) by species pair "
                    "(s_max and the knee marked) and P(s) by bond direction into DIR (p_phi.png, p_s.png, p_s_pairs.png, "
-                   "p_s_sectors.png; --json lists them as plots)")
+                   "p_s_sectors.png; --json lists them as plots); an existing file is refused unless --force")
     add_plot_format_flag(p)
+    add_force_flag(p)
     p.add_argument("--bins", type=number(int, 1, 10_000), default=50, help="histogram bins of the plots (default 50)")
     p.add_argument("--jobs", type=number(int, 1, 1024), default=1, metavar="N",
                    help="worker processes for the tessellations (default 1)")
@@ -175,7 +177,7 @@ def run(args: argparse.Namespace) -> int:
     if args.export is not None and args.output is not None and os.path.abspath(args.export) == os.path.abspath(args.output):
         raise InputError(f"--export {args.export} is also the -o file; expected two different files")
     if args.plot is not None:
-        check_plot_folder(args.plot)
+        plot_paths(args, *PLOT_STEMS)
     hashes = {} if args.output is None else {name: sha256_file(name) for name in args.inputs}
 
     def packings(**more):
@@ -261,6 +263,10 @@ def _print_series(rows: list[dict], *, several: bool) -> None:
     print()
     for line in [header, *table]:
         print("  ".join(c.rjust(w) if i < len(_SERIES) else c for i, (c, w) in enumerate(zip(line, widths))).rstrip())
+
+
+#: The figures `--plot` may write (:func:`write_plots`; the last ones only where there are gaps).
+PLOT_STEMS = ("p_phi", "p_s", *FIGURES)
 
 
 def write_plots(pooled, folder: str, *, bins: int = 50, summary: dict | None = None,
