@@ -1,13 +1,16 @@
 """The 3D tessellation without the compiled extension: qhull's 4D lower hull and the NumPy twin of
 `granopack._regular3.regular_cells_3` (granopack/_cells3d_numpy.py).
 
-Every oracle of the compiled backend (tests/test_tessellation3d*.py: FCC, HCP, BCC, rock salt,
-simple cubic with walls, brute-force power sampling, volume sums, sheared boxes, LAMMPS'
-voronoi/atom, bitwise independence of the workers) is collected here again and run on the
-fallback; then the fallback is compared with CGAL's cells on random overlapping spheres, and its
-triangulation is checked where qhull is weakest (flat pieces of cospherical groups).
-Without the compiled extension the original files already run on the fallback: this module is
-then skipped.
+The oracles of the compiled backend (tests/test_tessellation3d*.py: FCC, HCP, BCC, rock salt,
+simple cubic with walls, sheared lattices, volume sums, LAMMPS' voronoi/atom, cell bounds) are
+collected here again and run on the fallback, the costly ones once at their smallest: one
+brute-force power sampling case (walls on one axis, two workers) and the workers' bitwise
+independence on the small box (the fallback cuts by N alone, not by the workers: the slab test
+below splits a box for real). The rest follows from the fallback giving CGAL's cells on random
+overlapping spheres (periodic, walls, mixed, triclinic), checked below, and its triangulation is
+checked where qhull is weakest (flat pieces of cospherical groups).
+Without the compiled extension the original files run on the fallback in full (tests/test_install_fallback.py
+does that in a fresh install): this module is then skipped.
 """
 import warnings
 
@@ -26,9 +29,26 @@ pytestmark = pytest.mark.skipif(tessellation3d.BACKEND != "cgal", reason="compar
 
 COMPILED = tessellation3d.regular_cells_3
 
-# the compiled backend's oracles, collected in this module (and so run under `fallback` below)
+# the compiled backend's oracles, collected in this module (and so run under `fallback` below),
+# but not the kernels' contract test (it calls each kernel itself: its own module runs both) nor
+# the large cases, which run once here in the tests after this loop
+_ONCE = {"test_regular_cells_3_keeps_its_contract", "test_overlapping_spheres_against_brute_force_sampling",
+         "test_random_spheres_in_a_sheared_box_against_brute_force", "test_results_are_bitwise_independent_of_workers"}
 for _module in (test_tessellation3d, test_tessellation3d_bounds, test_tessellation3d_triclinic):
-    globals().update({name: getattr(_module, name) for name in dir(_module) if name.startswith("test_")})
+    globals().update({name: getattr(_module, name) for name in dir(_module) if name.startswith("test_")
+                      and name not in _ONCE})
+
+
+def test_overlapping_spheres_against_brute_force_sampling(rng):
+    """One case of the brute-force oracle: walls and a periodic axis, two workers. Triclinic boxes
+    on the fallback: the sheared lattices and the comparison with CGAL's cells below."""
+    test_tessellation3d.test_overlapping_spheres_against_brute_force_sampling((True, False, True), 2, rng)
+
+
+def test_results_are_bitwise_independent_of_workers(rng):
+    """The small box whose cells share faces through several images; the fallback does not cut
+    by workers (its slabs: test_the_fallback_splits_slabs_bit_for_bit)."""
+    test_tessellation3d_bounds.test_results_are_bitwise_independent_of_workers("tiny", rng)
 
 
 @pytest.fixture(autouse=True)
