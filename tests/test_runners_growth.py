@@ -5,6 +5,7 @@ The oracle of phi-bar is granopack's own analysis of final.dump (the CGAL Laguer
 granopack.stats), independent of the engines' own measurements (LAMMPS's voro++ through
 compute voronoi/atom, the YADE script's Qhull power diagram).
 """
+import dataclasses
 import math
 import shutil
 import subprocess
@@ -52,10 +53,17 @@ def test_lammps_grows_to_the_mean_local_fraction(tmp_path):
     assert result.params.damping == "viscous"
 
 
+@pytest.fixture(scope="module")
+def yade_local(tmp_path_factory):
+    """YADE grows the paper's packing with its default damping, the paper's local one: the one run
+    of the target's check and of the local side of the damping comparison. (params, RunResult)."""
+    params = GrowthParameters(n=1000, phi_local=0.742, mu=0.5, seed=7)
+    return params, run("yade", params, tmp_path_factory.mktemp("yade_local") / "run")
+
+
 @needs_yade
-def test_yade_grows_to_the_mean_local_fraction_with_the_papers_damping(tmp_path):
-    params = GrowthParameters(n=1000, phi_local=0.742, mu=0.5, seed=3)
-    result = run("yade", params, tmp_path / "run")
+def test_yade_grows_to_the_mean_local_fraction_with_the_papers_damping(yade_local):
+    params, result = yade_local
     check_phi_local(result, params)
     assert result.params.damping == "local" and "NewtonIntegrator(damping=0.3," in result.input_path.read_text()
 
@@ -151,11 +159,11 @@ def near_contact_fraction(result, below=0.01):
 
 @needs_yade
 @pytest.mark.slow
-def test_the_damping_modes_give_different_p_of_s_near_contact(tmp_path):
+def test_the_damping_modes_give_different_p_of_s_near_contact(yade_local, tmp_path):
     """Same seed, same growth: YADE's local damping leaves far fewer pairs at s ≈ 0 than the viscous drag
     (numbers in docs/engines.md)."""
-    base = dict(n=1000, phi_local=0.742, mu=0.5, seed=7)
-    local = run("yade", GrowthParameters(**base, damping="local"), tmp_path / "local")
-    viscous = run("yade", GrowthParameters(**base, damping="viscous"), tmp_path / "viscous")
+    params, local = yade_local
+    assert local.params.damping == "local"
+    viscous = run("yade", dataclasses.replace(params, damping="viscous"), tmp_path / "viscous")
     f_local, f_viscous = near_contact_fraction(local), near_contact_fraction(viscous)
     assert f_viscous > 0.3 and f_local < 0.5 * f_viscous, (f_local, f_viscous)
