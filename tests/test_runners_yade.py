@@ -59,21 +59,29 @@ def test_acceptance_n2000(tmp_path, monkeypatch):
     assert result.input_path.read_text() == render(params, "yade")
 
 
-def test_same_seed_gives_identical_output(tmp_path):
-    params = GrowthParameters(n=200, phi=0.742, seed=4, growth_steps=3000, dump_every=1000)
-    a = run_yade(params, tmp_path / "a")
-    b = run("yade", params, tmp_path / "b")
+SHORT = GrowthParameters(n=200, phi=0.742, seed=4, growth_steps=3000, dump_every=1000)
+
+
+@pytest.fixture(scope="module")
+def short_run(tmp_path_factory):
+    """A short growth with its trajectory (a frame every 1000 steps), by run_yade: the first run of
+    the reproducibility check and the trajectory read back."""
+    return run_yade(SHORT, tmp_path_factory.mktemp("yade_short") / "run")
+
+
+def test_same_seed_gives_identical_output(short_run, tmp_path):
+    a = short_run
+    b = run("yade", SHORT, tmp_path / "b")
     assert a.dump_path.read_bytes() == b.dump_path.read_bytes()
     assert (a.run_dir / "traj.dump").read_bytes() == (b.run_dir / "traj.dump").read_bytes()
     frames = (a.run_dir / "traj.dump").read_text().count("ITEM: TIMESTEP")
     assert frames == 4
 
 
-def test_growth_trajectory_is_read_back_and_radii_grow_linearly(tmp_path):
+def test_growth_trajectory_is_read_back_and_radii_grow_linearly(short_run):
     from granopack.io import read_lammps_dump
 
-    params = GrowthParameters(n=200, phi=0.742, seed=4, growth_steps=3000, dump_every=1000)
-    result = run_yade(params, tmp_path)
+    result = short_run
     frames = list(read_lammps_dump(result.run_dir / "traj.dump", radius_column="radius"))
     assert [f.timestep for f in frames] == [0, 1000, 2000, 3000]
     final = result.packing()
