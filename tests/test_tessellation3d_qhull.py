@@ -3,10 +3,10 @@
 
 The oracles of the compiled backend (tests/test_tessellation3d*.py: FCC, HCP, BCC, rock salt,
 simple cubic with walls, sheared lattices, volume sums, LAMMPS' voronoi/atom, cell bounds) are
-collected here again and run on the fallback, the costly ones once at their smallest: one
+collected here again and run on the fallback, the costly ones once and smaller: one
 brute-force power sampling case (walls on one axis, two workers) and the workers' bitwise
-independence on the small box (the fallback cuts by N alone, not by the workers: the slab test
-below splits a box for real). The rest follows from the fallback giving CGAL's cells on random
+independence on the small box and on 3000 spheres between walls (the fallback cuts by N alone,
+not by the workers: the slab test below splits a box for real). The rest follows from the fallback giving CGAL's cells on random
 overlapping spheres (periodic, walls, mixed, triclinic), checked below, and its triangulation is
 checked where qhull is weakest (flat pieces of cospherical groups).
 Without the compiled extension the original files run on the fallback in full (tests/test_install_fallback.py
@@ -45,12 +45,6 @@ def test_overlapping_spheres_against_brute_force_sampling(rng):
     test_tessellation3d.test_overlapping_spheres_against_brute_force_sampling((True, False, True), 2, rng)
 
 
-def test_results_are_bitwise_independent_of_workers(rng):
-    """The small box whose cells share faces through several images; the fallback does not cut
-    by workers (its slabs: test_the_fallback_splits_slabs_bit_for_bit)."""
-    test_tessellation3d_bounds.test_results_are_bitwise_independent_of_workers("tiny", rng)
-
-
 @pytest.fixture(autouse=True)
 def fallback(monkeypatch):
     """This process's 3D tessellation on the fallback (its once-per-process notice silenced)."""
@@ -80,6 +74,18 @@ def overlapping(rng, n, box):
     pos = box.from_fractional(rng.random((n, 3))) if box.triclinic else \
         np.asarray(box.lo) + box.lengths * (1e-3 + (1 - 2e-3) * rng.random((n, 3)))
     return pos, rng.choice([0.3, 1.2], n) * (0.8 + 0.4 * rng.random(n))
+
+
+def test_results_are_bitwise_independent_of_workers(rng):
+    """The small box whose cells share faces through several images, and overlapping spheres
+    between walls (mirror images: near-degenerate input to qhull), where a cut by the workers
+    changes bits (the fallback cuts by N alone; its slabs: test_the_fallback_splits_slabs_bit_for_bit)."""
+    test_tessellation3d_bounds.test_results_are_bitwise_independent_of_workers("tiny", rng)
+    box = Box((0, 0, 0), (12.0, 11.0, 10.0), (False, True, False))
+    pos, rad = overlapping(rng, 3000, box)
+    one = laguerre(pos, rad, box, workers=1)
+    for workers in (2, 4):
+        test_tessellation3d_bounds.same_bits(laguerre(pos, rad, box, workers=workers), one)
 
 
 @pytest.mark.parametrize("periodic", [(True, True, True), (False, False, False), (True, False, True), "triclinic"])
