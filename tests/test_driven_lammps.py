@@ -135,10 +135,29 @@ def test_cp_inner_region_holds_about_a_fifth_of_the_disks(cp_run):
     assert 0.6 < pooled.summary()["phi_mean"] < 0.9 and pooled.summary()["phi_var"] > 0
 
 
+@pytest.fixture(scope="module")
+def short_run(tmp_path_factory):
+    """`short_run(p)`: the RunResult of the driven protocol with `p`, run once in this module
+    however many tests read it (the CV wall's checks and the high side of φ's rise with N)."""
+    done = {}
+
+    def get(p: DrivenParameters):
+        if p not in done:
+            done[p] = run("lammps", p, tmp_path_factory.mktemp(p.boundary) / "run", timeout=3600)
+        return done[p]
+    return get
+
+
+def _short(**extra) -> DrivenParameters:
+    """Five frames a second apart after 10 s of equilibration, μ = 0.5, seed 1."""
+    return DrivenParameters(**({"n": 186, "mu": 0.5, "frames": 5, "frame_interval": 1.0, "equilibrate": 10.0,
+                                "seed": 1} | extra))
+
+
 @pytest.mark.slow
-def test_cv_wall_does_not_move_and_nothing_escapes(tmp_path):
-    p = DrivenParameters(boundary="cv", n=196, mu=0.5, frames=5, frame_interval=1.0, equilibrate=10.0, seed=1)
-    result = run("lammps", p, tmp_path / "run", timeout=3600)
+def test_cv_wall_does_not_move_and_nothing_escapes(short_run):
+    p = _short(boundary="cv", n=196)
+    result = short_run(p)
     c = result.checked
     assert c.wall_displacement == 0.0 and c.wall_force_ratio is None
     assert c.escaped == 0 and c.max_overlap_rs < MAX_OVERLAP_RS
@@ -151,13 +170,11 @@ def test_cv_wall_does_not_move_and_nothing_escapes(tmp_path):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("boundary, low, high", [("cp", {"pressure": 0.17}, {"pressure": 2.41}),
-                                                 ("cv", {"n": 160}, {"n": 204})])
-def test_phi_rises_with_pressure_and_with_n(boundary, low, high, tmp_path):
+                                                 ("cv", {"n": 160}, {"n": 196})])
+def test_phi_rises_with_pressure_and_with_n(boundary, low, high, short_run):
     means = []
-    for k, extra in enumerate((low, high)):
-        p = DrivenParameters(**({"boundary": boundary, "n": 186, "frames": 5, "frame_interval": 1.0,
-                                 "equilibrate": 10.0, "seed": 1} | extra))
-        result = run("lammps", p, tmp_path / f"run{k}", timeout=3600)
+    for extra in (low, high):
+        result = short_run(_short(boundary=boundary, **extra))
         means.append((result.phi, result.stats().summary()["phi_mean"]))
     (global_low, inner_low), (global_high, inner_high) = means
     assert global_high > global_low and inner_high > inner_low
