@@ -202,8 +202,9 @@ def _wait_for_results(folder: Path, count: int, proc: subprocess.Popen, timeout:
 
 @pytest.mark.parametrize("how", ["SIGKILL", "SIGINT"])
 def test_killed_campaign_loses_nothing_and_the_rerun_completes(tmp_path, how):
-    # slow growth (seconds per point) so that an engine is running when the campaign dies
-    path = campaign_file(tmp_path, phis=(0.70, 0.72, 0.74), replicas=2)
+    # slow growth (seconds per point) so that an engine is running when the campaign dies; three
+    # points on two jobs: one finished, one running at the kill, one or two for the rerun
+    path = campaign_file(tmp_path, phis=(0.70, 0.72, 0.74), replicas=1)
     path.write_text(path.read_text().replace("growth_steps = 4000", "growth_steps = 80000").replace("n = 300", "n = 1000"))
     out = tmp_path / "out"
     proc = _start(path)
@@ -234,11 +235,11 @@ def test_killed_campaign_loses_nothing_and_the_rerun_completes(tmp_path, how):
     rerun = subprocess.run([str(GRANOPACK), "campaign", str(path), "--json"], capture_output=True, text=True)
     assert rerun.returncode == 0, rerun.stderr
     summary = json.loads(rerun.stdout)
-    assert summary["done"] == summary["total"] == 6
-    assert summary["ran"] == 6 - len(finished)
+    assert summary["done"] == summary["total"] == 3
+    assert summary["ran"] == 3 - len(finished)
     _, points, failures = read_campaign(out / "campaign.h5")
     keys = [p.key for p in points]
-    assert len(keys) == len(set(keys)) == 6 and not failures
+    assert len(keys) == len(set(keys)) == 3 and not failures
 
 
 def test_dry_run_renders_with_the_campaigns_own_templates(tmp_path):
