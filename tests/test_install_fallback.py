@@ -6,8 +6,9 @@ triangulation; `granopack doctor` finds what PATH holds.
 Slow: a fresh virtual environment, ``pip install`` of a clean copy of the checkout with
 ``GRANOPACK_NO_EXTENSION=1`` (build isolation: setuptools and pybind11, and the dependencies,
 from the configured package index); there the tessellation oracles of
-tests/test_tessellation_{laguerre,lammps,triclinic}.py pass, doctor says qhull, and `granopack run` (the real lmp) and
-`granopack analyze` work end to end, with cell areas equal to the compiled path's to 1e-10.
+tests/test_tessellation_{laguerre,lammps,triclinic}.py and tests/test_tessellation3d{,_triclinic}.py
+pass, doctor says qhull, and `granopack run` (the real lmp) and `granopack analyze` work end to
+end, with cell areas equal to the compiled path's to 1e-10.
 """
 from __future__ import annotations
 
@@ -161,12 +162,13 @@ def test_install_without_the_extension_passes_the_oracles_and_the_cli(tmp_path):
     assert doctor["backend"] == "qhull" and "CGAL" in doctor["backend_note"] and doctor["dump_parser"] == "numpy" and doctor["model_sampler"] == "numpy"
     assert not doctor["backend_3d"] and doctor["backend_3d_note"].startswith("3D tessellation: qhull")
 
-    # every tessellation oracle, under the installed fallback (pytest's script: the checkout's
-    # granopack/ folder is not on its path, the installed package is)
+    # the tessellation oracles, under the installed fallback (pytest's script: the checkout's
+    # granopack/ folder is not on its path, the installed package is); those of 3D cell bounds
+    # and the workers' bitwise independence run on the same fallback in tests/test_tessellation3d_qhull.py
     oracles = subprocess.run([str(venv / "bin" / "pytest"), "-q", "-p", "no:cacheprovider",
                               "tests/test_tessellation_laguerre.py", "tests/test_tessellation_lammps.py",
                               "tests/test_tessellation_triclinic.py", "tests/test_tessellation3d.py",
-                              "tests/test_tessellation3d_bounds.py", "tests/test_tessellation3d_triclinic.py"],
+                              "tests/test_tessellation3d_triclinic.py"],
                              capture_output=True, text=True, cwd=src, timeout=1800)
     assert oracles.returncode == 0, oracles.stdout[-3000:]
     assert " passed" in oracles.stdout and "failed" not in oracles.stdout and "skipped" not in oracles.stdout
