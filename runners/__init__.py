@@ -23,6 +23,7 @@ from .base import (
     EngineTimeoutError,
     RelaxationError,
     RunResult,
+    earlier_outputs,
     run,
     verify_packing,
 )
@@ -35,6 +36,7 @@ __all__ = [
     "EngineTimeoutError",
     "RelaxationError",
     "RunResult",
+    "earlier_outputs",
     "run",
     "run_lammps",
     "run_yade",

@@ -42,6 +42,7 @@ __all__ = [
     "EngineTimeoutError",
     "RelaxationError",
     "RunResult",
+    "earlier_outputs",
     "find_binary",
     "log_tail",
     "prepare_run_dir",
@@ -252,12 +253,8 @@ def prepare_run_dir(run_dir, engine: str, params, *, template_dir=None) -> tuple
     if folder.exists() and not folder.is_dir():
         raise InputError(f"run folder {str(folder)!r} exists and is not a directory")
     folder.mkdir(parents=True, exist_ok=True)
-    # the outputs of any engine: a folder reused with another engine keeps no stale log either
-    logs = {name for record in ENGINES.values() for name in (record.output_name, record.log_name)}
-    for name in (DUMP_NAME, TRAJECTORY_NAME, PARAMETERS_NAME, ANALYSIS_NAME, WALLS_NAME, *sorted(logs)):
-        stale = folder / name
-        if stale.is_symlink() or stale.is_file():
-            stale.unlink()
+    for name in earlier_outputs(folder):
+        (folder / name).unlink()
     input_path = folder / record_for(params, engine).input_name
     # atomic (a full disk leaves no half-written input) and never through a link to elsewhere
     atomic_text(input_path, text)
@@ -265,6 +262,17 @@ def prepare_run_dir(run_dir, engine: str, params, *, template_dir=None) -> tuple
                             sort_keys=True) + "\n"
     atomic_text(folder / PARAMETERS_NAME, parameters)
     return folder, input_path
+
+
+def earlier_outputs(folder) -> list[str]:
+    """The names of the files in `folder` that a run writes (``final.dump``, ``parameters.json``,
+    ``packing.h5``, the trajectory, the walls' record, and every engine's log and screen output,
+    so that a folder reused with another engine keeps no stale log): what :func:`prepare_run_dir`
+    replaces. Empty for a missing folder."""
+    logs = {name for record in ENGINES.values() for name in (record.output_name, record.log_name)}
+    names = (DUMP_NAME, TRAJECTORY_NAME, PARAMETERS_NAME, ANALYSIS_NAME, WALLS_NAME, *sorted(logs))
+    path = Path(os.fspath(folder))
+    return [name for name in names if (path / name).is_symlink() or (path / name).is_file()]
 
 
 def run_process(command: list[str], *, cwd: Path, log_path: Path, timeout: float, engine: str,

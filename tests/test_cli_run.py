@@ -146,3 +146,17 @@ def test_console_script(tmp_path):
     bad = subprocess.run([str(GRANOPACK), "run", "--engine", "lammps", "--n", "300", "--phi", "2", "--mu", "0.5",
                           "--seed", "2", "-o", str(tmp_path / "x")], capture_output=True, text=True, timeout=60)
     assert bad.returncode == 2 and bad.stderr == "granopack run: error: phi must be in (0, 0.9), got 2.0\n"
+
+
+def test_a_second_run_into_the_same_folder_is_refused_unless_forced(tmp_path, capsys):
+    argv = ["run", "--engine", "lammps", "--n", "100", "--phi", "0.7", "--mu", "0.5", "--seed", "1",
+            "-o", str(tmp_path), "--json"]
+    assert main(argv) == 0, capsys.readouterr().err
+    capsys.readouterr()
+    dump = (tmp_path / "final.dump").read_bytes()
+    assert main([*argv[:10], "2", *argv[11:]]) == 2  # another seed, the same folder
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "holds an earlier run (final.dump, parameters.json, packing.h5" in err
+    assert "give --force" in err and (tmp_path / "final.dump").read_bytes() == dump  # nothing replaced
+    assert main([*argv[:10], "2", *argv[11:], "--force"]) == 0
+    assert json.loads((tmp_path / "parameters.json").read_text())["seed"] == 2 and (tmp_path / "final.dump").read_bytes() != dump

@@ -285,7 +285,7 @@ def test_analyze_outputs_replace_a_planted_link(tmp_path, what):
         link, argv = tmp_path / "out.h5", ["-o", "out.h5"]
     else:
         (tmp_path / "plots").mkdir()
-        link, argv = tmp_path / "plots" / "p_phi.png", ["--plot", "plots"]
+        link, argv = tmp_path / "plots" / "p_phi.png", ["--plot", "plots", "--force"]  # without: refused (exists)
     link.symlink_to(victim)
     out = granopack("analyze", SQUARE4, *argv, cwd=tmp_path)
     assert out.returncode == 0, out.stderr

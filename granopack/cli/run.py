@@ -8,6 +8,7 @@ from pathlib import Path
 
 from .. import runners
 from ..engines import DEFAULT_TIMEOUT_S, PROTOCOLS, engine_command
+from ..errors import InputError
 from ..parameters import PHI_LOCAL_TOLERANCE
 from ..runners.base import ANALYSIS_NAME, MAX_RANKS, MAX_TIMEOUT_S
 from ._common import add_json_flag, number, print_json, print_table
@@ -53,6 +54,8 @@ def add_parser(sub) -> None:
     p.add_argument("-o", "--output", metavar="DIR", default=None,
                    help="run folder (default results/<engine>-n<N>-phi<PHI>-mu<MU>-seed<K>, "
                    "philocal<PHI> with --phi-local; driven: results/<engine>-driven-<cp|cv>-n<N>[-p<P>]-mu<MU>-seed<K>)")
+    p.add_argument("--force", action="store_true",
+                   help="replace the files of an earlier run in the run folder (refused otherwise)")
     add_json_flag(p)
     p.set_defaults(run=run)
 
@@ -65,6 +68,10 @@ def run(args: argparse.Namespace) -> int:
     command = None if args.engine_command is None else engine_command(args.engine_command, "--engine-command")
     protocol = PROTOCOLS[args.protocol]
     folder = Path(args.output) if args.output else Path("results", protocol.folder(params, args.engine))
+    earlier = [] if args.force else runners.earlier_outputs(folder)
+    if earlier:
+        raise InputError(f"{folder} holds an earlier run ({', '.join(earlier)}); give --force to replace it or "
+                         "choose another folder (-o)")
     try:
         result = runners.run(args.engine, params, folder, np=args.np, timeout=args.timeout,
                              template_dir=args.template_dir, command=command)
