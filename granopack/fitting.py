@@ -175,6 +175,7 @@ def fit_summaries(records: Sequence, group_by: str | None = None) -> dict:
                          f"{'s' if len(fitted) != 1 else ''}" + (" with the same phi_mean" if len(fitted) > 1 else ""))
     out = {**fit_variance_line(x, y).to_dict(), "dim": dims.pop(), "runs": runs,
            "duplicates": len(runs) - len(fitted)}
+    _warn_rising(out, "the line")
     if group_by is not None:
         out["group_by"] = group_by
         out["groups"] = {}
@@ -182,7 +183,17 @@ def fit_summaries(records: Sequence, group_by: str | None = None) -> dict:
             sel = [r for r in fitted if r["group"] == value]
             out["groups"][value] = _line(np.array([r["phi_mean"] for r in sel]),
                                          np.array([r["phi_var"] for r in sel]))
+            _warn_rising(out["groups"][value], f"the line of {group_by} = {value}")
     return out
+
+
+def _warn_rising(fit: dict, what: str) -> None:
+    """Warn when σ² does not fall with φ̄ (slope >= 0): its φ-intercept, below the points or
+    nowhere, is no jamming point (too few points, or too narrow a range of φ̄)."""
+    if fit["slope"] is not None and fit["slope"] >= 0:
+        warnings.warn(f"{what} rises with phi_mean (slope {fit['slope']:.3g} >= 0): its intercept "
+                      f"phi(sigma^2 = 0) = {fit['intercept']:.4g} lies below the points, not where sigma^2 falls to 0; "
+                      "more points over a wider range of phi_mean are needed", stacklevel=3)
 
 
 def _mark_duplicates(runs: list[dict]) -> None:

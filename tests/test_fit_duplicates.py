@@ -50,3 +50,19 @@ def test_only_duplicates_of_one_point_is_refused(tmp_path, capsys):
     assert main(["fit", str(one), str(one)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 2 and "1 distinct point" in err.splitlines()[-1]
+
+
+def test_a_rising_line_warns_that_its_intercept_is_no_jamming_point(tmp_path, capsys):
+    from granopack.fitting import fit_summaries
+    from granopack.store import Summarised
+
+    def record(name, phi, var):
+        return Summarised(source=name, summary={"phi_mean": phi, "phi_var": var, "dim": 2}, parameters={}, point={})
+
+    with pytest.warns(UserWarning, match=r"rises with phi_mean \(slope 0.006 >= 0\).*below the points"):
+        got = fit_summaries([record("a", 0.74, 0.0090), record("b", 0.79, 0.0093)])
+    assert got["slope"] == pytest.approx(0.0003 / 0.05) and got["intercept"] < 0.74
+    import warnings
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a falling line: no warning
+        fit_summaries([record("a", 0.74, 0.0093), record("b", 0.79, 0.0090)])
