@@ -239,7 +239,8 @@ def compare_runs(pooled, source: str, *, specs=None, unit: str = "rs", load=None
     -------
     dict
         ``{"file", "samples", "length_unit", "gap_unit", ["dim" (3D only)], "runs": [{"source", "n_frames",
-        "measured": {phi_mean, phi_var, s_mean, s_mean_rs, r_small, n_mean, n_particles},
+        "measured": {phi_mean, phi_var, s_mean, s_mean_rs, r_small, n_mean, n_particles, n_gaps, negative_gaps,
+        min_gap_rs (the smallest measured gap, in r_S: the deepest overlap when negative)},
         "radii", "weights", "models": {spec: label, summary and comparison}, ["plot"]}], ["plots"]}``
         (``plots``: every figure written, the runs' first);
         lengths in ``length_unit``, the unit of the radii (``s_mean_rs``: in r_S).
@@ -281,7 +282,7 @@ def compare_runs(pooled, source: str, *, specs=None, unit: str = "rs", load=None
                     "s_mean": float(measured_gaps.mean), "s_mean_rs": float(measured_gaps.mean) / float(r_small),
                     "r_small": float(r_small), "n_mean": float(pooled.neighbours[k0:k1].mean()),
                     "n_particles": int(phi.size), "n_gaps": int(gaps.size),
-                    "negative_gaps": int(np.count_nonzero(gaps < 0))}
+                    "negative_gaps": int(np.count_nonzero(gaps < 0)), "min_gap_rs": float(gaps.min()) / float(r_small)}
         for k, v in moments(phi, pooled.neighbours[k0:k1]).items():
             measured_points[k].append(v)
         row = {"source": src, "n_frames": n_frames, "measured": measured,

@@ -42,6 +42,8 @@ def test_negative_gaps_are_counted_and_said(capsys, overlapping_file, rule):
     assert len(lines) == 1 and lines[0].startswith("granopack model: warning: ")
     done = "clipped to 0" if rule == "clip" else "dropped"
     assert f"{negative} of {gaps.size} measured gaps" in lines[0] and done in lines[0]
+    deepest = -gaps.min() / read_gaps(overlapping_file).r_small  # the size of the overlaps, in r_S
+    assert f"(overlaps, the deepest {deepest:.2g} r_S)" in lines[0]
 
 
 def test_a_file_without_negative_gaps_says_nothing(capsys, tmp_path):
@@ -75,3 +77,5 @@ def test_compare_says_so_too(capsys, overlapping_file, rule):
     lines = captured.err.splitlines()
     assert len(lines) == 1 and lines[0].startswith("granopack compare: warning: ")
     assert f"{negative} of {gaps.size} measured gaps" in lines[0]
+    assert measured["min_gap_rs"] == pytest.approx(gaps.min() / measured["r_small"], rel=1e-15)
+    assert f"the deepest {-measured['min_gap_rs']:.2g} r_S" in lines[0]

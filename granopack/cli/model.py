@@ -200,18 +200,21 @@ def _negative_gaps(measured, rule: str, where: str | None) -> int:
     model's s_mean is over the gaps it draws from, not the file's raw mean."""
     if measured is None:
         return 0
-    count = int(np.count_nonzero(np.asarray(measured.gaps) < 0))
-    _warn_negative_gaps(count, np.size(measured.gaps), rule, where)
+    gaps = np.asarray(measured.gaps)
+    count = int(np.count_nonzero(gaps < 0))
+    _warn_negative_gaps(count, gaps.size, float(gaps.min(initial=0.0)) / measured.r_small, rule, where)
     return count
 
 
-def _warn_negative_gaps(count: int, total: int, rule: str, where: str | None) -> None:
-    """One warning line: `count` of `total` measured gaps of `where` were negative, and what `rule` did."""
+def _warn_negative_gaps(count: int, total: int, deepest_rs: float, rule: str, where: str | None) -> None:
+    """One warning line: `count` of `total` measured gaps of `where` were negative (the deepest
+    overlap `deepest_rs` in r_S, so that contacts of a relaxed packing, ~1e-3 r_S, read as such),
+    and what `rule` did."""
     if count:
         done = {"clip": "clipped to 0", "drop": "dropped"}[rule]
-        warnings.warn(f"{count} of {total} measured gaps of {where} are negative (overlaps) and "
-                      f"were {done} (--negative-gaps {rule}); s_mean is that of the gaps the model draws from",
-                      NegativeGapsWarning, stacklevel=3)
+        warnings.warn(f"{count} of {total} measured gaps of {where} are negative (overlaps, the deepest "
+                      f"{-deepest_rs:.2g} r_S) and were {done} (--negative-gaps {rule}); s_mean is that of the gaps "
+                      "the model draws from", NegativeGapsWarning, stacklevel=3)
 
 
 class NegativeGapsWarning(UserWarning):
@@ -319,7 +322,8 @@ def run_compare(args: argparse.Namespace) -> int:
                        plot_format=args.plot_format, dim=model_dimension(args.dim, pooled, args.results),
                        pooled_runs=args.pooled)
     for row in out["runs"]:
-        _warn_negative_gaps(row["measured"]["negative_gaps"], row["measured"]["n_gaps"], args.negative_gaps,
+        _warn_negative_gaps(row["measured"]["negative_gaps"], row["measured"]["n_gaps"],
+                            row["measured"]["min_gap_rs"], args.negative_gaps,
                             row["source"])
     if args.json:
         print_json(out)
