@@ -33,6 +33,25 @@ class _Parser(argparse.ArgumentParser):
     def error(self, message: str):  # noqa: D102 - argparse API
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
+    def parse_known_args(self, args=None, namespace=None):  # noqa: D102 - argparse API
+        return super().parse_known_args(_signed_values(sys.argv[1:] if args is None else args), namespace)
+
+
+#: Options whose value may start with a minus sign (``--frames -5:``, the last five frames), which
+#: argparse would take for an option of its own.
+SIGNED_VALUE_FLAGS = ("--frames",)
+
+
+def _signed_values(args) -> list[str]:
+    """`args` with ``FLAG -N...`` of :data:`SIGNED_VALUE_FLAGS` written as ``FLAG=-N...``."""
+    out, rest = [], list(args)
+    while rest:
+        word = rest.pop(0)
+        if word in SIGNED_VALUE_FLAGS and rest and rest[0][:1] == "-" and rest[0][1:2].isdigit():
+            word = f"{word}={rest.pop(0)}"
+        out.append(word)
+    return out
+
 
 class Terminated(BaseException):
     """SIGTERM (a batch system's time limit, ``kill``): raised in the main thread so that every

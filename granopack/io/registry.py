@@ -109,8 +109,8 @@ class Format:
 
 #: The options every format accepts.
 COMMON = (
-    Option("frames", slice(None), "frames of each file to analyse, 0-based, negative from the end; write a negative "
-           "start as --frames=-5: (default: all)", metavar="START:STOP:STEP", parse=parse_frames,
+    Option("frames", slice(None), "frames of each file to analyse, 0-based, negative from the end (--frames -5: the "
+           "last five; default: all)", metavar="START:STOP:STEP", parse=parse_frames,
            to_json=frames_text),
     Option("length_unit", None, "length unit of the inputs, recorded in the output (LAMMPS dumps with "
            "'ITEM: UNITS' say it themselves)", metavar="UNIT"),
