@@ -6,6 +6,7 @@ import json
 import math
 import os
 import sys
+import unicodedata
 from typing import Any, Callable
 
 from ..errors import InputError
@@ -62,10 +63,15 @@ def print_json(obj: Any) -> None:
 def print_table(rows: list[tuple[str, Any]], file=None) -> None:
     """A two-column table on `file` (default stdout): label, value (floats to 6 digits)."""
     file = sys.stdout if file is None else file
-    width = max(len(label) for label, _ in rows)
+    width = max(_columns(label) for label, _ in rows)
     for label, value in rows:
         text = f"{value:.6g}" if isinstance(value, float) else str(value)
-        print(f"{label:<{width}}  {text}", file=file)
+        print(f"{label}{' ' * (width - _columns(label))}  {text}", file=file)
+
+
+def _columns(text: str) -> int:
+    """The columns `text` takes on a terminal: combining marks (the bar of φ̄) take none."""
+    return sum(not unicodedata.combining(c) for c in text)
 
 
 def number(kind: Callable[[str], Any], lo: float | None = None, hi: float | None = None,

@@ -331,7 +331,7 @@ def run_compare(args: argparse.Namespace) -> int:
     unit = out["length_unit"] or "(unknown unit)"
     for r, row in enumerate(out["runs"]):
         m = row["measured"]
-        print(f"run {r}: {row['source']} ({row['n_frames']} frames, {m['n_particles']} cells): measured "
+        print(f"run {r}: {row['source']} ({row['n_frames']} frame{'s' if row['n_frames'] != 1 else ''}, {m['n_particles']} cells): measured "
               f"phi_mean {m['phi_mean']:.6f}, phi_var {m['phi_var']:.6g}, s_mean {m['s_mean_rs']:.4g} r_S = "
               f"{m['s_mean']:.6g} {unit} (r_S = {m['r_small']:.6g} {unit})")
         width = max(13, *(len(v["label"]) for v in row["models"].values()))
