@@ -85,7 +85,7 @@ def _fit(runs) -> LineFit | None:
 
 def _fit_dict(fit: LineFit) -> dict:
     return {"points": fit.points, "intercept": fit.intercept, "intercept_err": fit.intercept_err,
-            "slope": fit.slope, "slope_err": fit.slope_err}
+            "slope": fit.slope, "slope_err": fit.slope_err, "offset": fit.offset, "offset_err": fit.offset_err}
 
 
 def collapse(groups: dict, what: str = "group") -> tuple[bool, str]:
@@ -258,7 +258,7 @@ def campaign_report(folder) -> dict:
     summary = {
         "campaign": str(attrs.get("campaign_name", "")), "protocol": "driven", "points": len(runs),
         "failed": len(failures), "planned": int(attrs.get("n_points", len(runs))),
-        **({k: None for k in ("intercept", "intercept_err", "slope", "slope_err")} if fit is None
+        **({k: None for k in ("intercept", "intercept_err", "slope", "slope_err", "offset", "offset_err")} if fit is None
            else {k: v for k, v in _fit_dict(fit).items() if k != "points"}),
         "by_mu": mu_fits, "by_boundary": boundary_fits,
         "collapse_mu": collapse({f"μ = {k}": f for k, f in mu_fits.items()}, "friction"),
@@ -277,7 +277,7 @@ def _write_markdown(path: Path, s: dict) -> None:
              "whose centres lie in the central 20 % of the region, pooled over each run's frames.", ""]
     if s["intercept"] is not None:
         lines += ["## σ²(φ̄), all runs pooled", "",
-                  f"σ² = {s['slope']:.4g} (± {s['slope_err']:.2g}) · φ̄ + c; φ(σ² = 0) = "
+                  f"σ² = {s['slope']:.4g} (± {s['slope_err']:.2g}) · φ̄ + {s['offset']:.4g} (± {s['offset_err']:.2g}); φ(σ² = 0) = "
                   f"**{s['intercept']:.4f} ± {s['intercept_err']:.4f}** (Puckett, Lechenault & Daniels 2011: "
                   f"{PAPER_INTERCEPT[0]} ± {PAPER_INTERCEPT[1]}).", ""]
     for title, fits, (_, sentence) in (("friction", s["by_mu"], s["collapse_mu"]),

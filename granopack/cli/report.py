@@ -44,7 +44,7 @@ def run(args: argparse.Namespace) -> int:
         paper = (f"(paper, driven air-table experiments: {PAPER_INTERCEPT[0]} +- {PAPER_INTERCEPT[1]})" if reference
                  else "(3D: compared with nothing from the 2D paper)" if summary["dim"] == 3
                  else f"(no counterpart in the paper: its {PAPER_INTERCEPT[0]} is from driven experiments)")
-        print(f"sigma^2 = {summary['slope']:.4g} phi_mean + c;  phi(sigma^2 = 0) = "
+        print(f"sigma^2 = {summary['slope']:.4g} phi_mean + {summary['offset']:.4g};  phi(sigma^2 = 0) = "
               f"{estimate(summary['intercept'], summary['intercept_err'], pm='+-')}   {paper}")
         if summary["intercept_err"] is None or math.isnan(summary["intercept_err"]):
             print(f"  {no_error_note(summary['points'])}")
