@@ -206,3 +206,14 @@ def test_a_file_spec_must_have_the_model_dimension(fcc_file):
 def test_compare_runs_checks_the_dimension(fcc_file, dim):
     with pytest.raises(InputError, match="dim"):
         compare_runs(read_analysis(fcc_file).pooled, "fcc.h5", samples=100, dim=dim)
+
+
+def test_analyze_table_names_the_solid_angles_of_spheres(capsys, fcc_file):
+    assert main(["analyze", str(fcc_file.parent / "fcc.dump")]) == 0
+    table = capsys.readouterr().out
+    beta = math.asin(R / (2 * R + GAP))  # every neighbour's cap: sin β = r_j / (r_j + r_c + s_j)
+    rows = dict(line.rsplit("  ", 1) for line in table.splitlines() if "  " in line)
+    for which in ("min", "max"):
+        value = float(rows[f"Ω_j {which} / π (solid angle, sr)"].strip())
+        assert value == pytest.approx(2 * (1 - math.cos(beta)), rel=1e-5)  # Ω_j = 2π (1 − cos β_j), over π
+    assert "Θ_j" not in table

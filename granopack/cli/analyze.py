@@ -45,6 +45,11 @@ LABELS = {
     "n_frames": "frames",
     "dim": "dimension",
 }
+#: Labels of the table that differ for spheres: the granocentric angles are solid angles there.
+LABELS_3D = {
+    "theta_min_pi": "Ω_j min / π (solid angle, sr)",
+    "theta_max_pi": "Ω_j max / π (solid angle, sr)",
+}
 
 
 def add_parser(sub) -> None:
@@ -223,7 +228,8 @@ def run(args: argparse.Namespace) -> int:
         extra = ({} if rows is None else {"frames": rows}) | ({} if plots is None else {"plots": plots})
         print_json({**summary, **extra})
     else:
-        print_table([(f"{LABELS[k]} ({sub})" if sub else LABELS[k], v) for k, value in summary.items()
+        labels = LABELS | (LABELS_3D if pooled.dim == 3 else {})
+        print_table([(f"{labels[k]} ({sub})" if sub else labels[k], v) for k, value in summary.items()
                      if k not in NOT_APPLICABLE[pooled.dim] and (k != "dim" or value != 2)  # 2D goes without saying
                      for sub, v in (value.items() if isinstance(value, dict) else [(None, value)])], file=sys.stdout)
         if rows is not None:
