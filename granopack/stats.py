@@ -74,6 +74,7 @@ import math
 import os
 import warnings
 from collections import deque
+from contextlib import nullcontext
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field, replace
 from functools import cached_property
@@ -83,6 +84,7 @@ import numpy as np
 
 from . import _checks
 from ._checks import readonly
+from ._process import release_signals, signals_held
 from .box import Box, ball_volumes
 from .errors import InputError
 from .io import Packing, Provenance
@@ -1934,11 +1936,12 @@ def _measured(packings, region, jobs: int, allow_overlaps: bool, spool: str | No
     import multiprocessing
 
     ctx = multiprocessing.get_context("fork" if "fork" in multiprocessing.get_all_start_methods() else None)
-    with ProcessPoolExecutor(max_workers=int(jobs), mp_context=ctx) as executor:
+    with ProcessPoolExecutor(max_workers=int(jobs), mp_context=ctx, initializer=release_signals) as executor:
         pending: deque = deque()
         try:
-            for p in packings:
-                pending.append(executor.submit(_measure_task, (p, region, allow_overlaps, spool)))
+            for k, p in enumerate(packings):
+                with signals_held() if k == 0 else nullcontext():  # the first submit forks the workers
+                    pending.append(executor.submit(_measure_task, (p, region, allow_overlaps, spool)))
                 while len(pending) > jobs:
                     yield _received(pending.popleft().result())
             while pending:

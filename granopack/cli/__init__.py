@@ -59,7 +59,14 @@ class Terminated(BaseException):
     removed, results already written stay, nothing half-written keeps its final name."""
 
 
+#: The process that installed :func:`_terminated` (``main``'s): a process forked from it (an
+#: ``analyze --jobs`` worker, even mid-fork) inherits the handler but is not it.
+_main_pid: int | None = None
+
+
 def _terminated(signum, frame):
+    if os.getpid() != _main_pid:  # a forked worker: end at once and silently, the parent says it once
+        os._exit(128 + signum)
     raise Terminated
 
 
@@ -82,6 +89,8 @@ def main(argv: list[str] | None = None) -> int:
     previous = warnings.showwarning
     warnings.showwarning = _one_line_warning(args.command)
     main_thread = threading.current_thread() is threading.main_thread()
+    global _main_pid
+    _main_pid = os.getpid()
     previous_term = signal.signal(signal.SIGTERM, _terminated) if main_thread else None
     try:
         return int(args.run(args) or 0)
